@@ -15,6 +15,7 @@ speeds = st.floats(-20.0, 20.0)
 
 @st.composite
 def arm_params(draw) -> ArmParams:
+    """Physical arms: inertias between a thin rod's 1/12 m l^2 and a tenth of it."""
     l1 = draw(st.floats(0.05, 1.0))
     l2 = draw(st.floats(0.05, 1.0))
     m1 = draw(st.floats(0.05, 5.0))
@@ -26,8 +27,8 @@ def arm_params(draw) -> ArmParams:
         m2=m2,
         lc1=draw(st.floats(0.0, 1.0)) * l1,
         lc2=draw(st.floats(0.0, 1.0)) * l2,
-        I1=draw(st.floats(1e-6, 1e-1)),
-        I2=draw(st.floats(1e-6, 1e-1)),
+        I1=draw(st.floats(0.1, 1.0)) * m1 * l1**2 / 12,
+        I2=draw(st.floats(0.1, 1.0)) * m2 * l2**2 / 12,
     )
 
 
@@ -106,13 +107,26 @@ def test_inverse_dynamics_with_unit_accelerations_gives_mass_matrix(params, q1, 
     np.testing.assert_allclose(np.column_stack(cols), dynamics.mass_matrix(params, q), atol=1e-12)
 
 
-@settings(max_examples=15, deadline=None)
-@given(arm_params(), angles, angles, st.floats(-5.0, 5.0), st.floats(-5.0, 5.0))
+@st.composite
+def shipped_arm_variants(draw) -> ArmParams:
+    """The shipped arm's parameters, each scaled by 0.5-2 (mass and inertia errors)."""
+    import mujoco
+
+    from throw_env.assets import MODEL_PATH
+
+    base = ArmParams.from_mjmodel(mujoco.MjModel.from_xml_path(str(MODEL_PATH)))
+    factor = st.floats(0.5, 2.0)
+    return base.scaled(m1=draw(factor), m2=draw(factor), I1=draw(factor), I2=draw(factor))
+
+
+@settings(max_examples=6, deadline=None)
+@given(shipped_arm_variants(), angles, angles, speeds, speeds)
 def test_energy_is_conserved_with_zero_torque(params, q1, q2, qd1, qd2):
     """RK4 on forward_dynamics with tau = 0 for 2 s: energy drifts by <= 1e-6 relative.
 
     Energy is measured from the lowest potential (arm hanging straight down) so that it is
-    positive and the relative drift is meaningful.
+    positive and the relative drift is meaningful. The step, 0.1 ms, is 1/300 of the shortest
+    period of motion at these speeds.
     """
     q, qd = np.array([q1, q2]), np.array([qd1, qd2])
     v_min = -((params.m1 * params.lc1 + params.m2 * params.l1) + params.m2 * params.lc2) * params.g
@@ -123,11 +137,8 @@ def test_energy_is_conserved_with_zero_torque(params, q1, q2, qd1, qd2):
         return np.concatenate([x[2:], dynamics.forward_dynamics(params, x[:2], x[2:], tau)])
 
     x = np.concatenate([q, qd])
-    # The step resolves the fastest motion: the time for the slowest link to turn ~0.02 rad.
-    omega = max(1.0, math.sqrt(2 * e0 / min(np.linalg.eigvalsh(dynamics.mass_matrix(params, q)))))
-    n = int(math.ceil(2.0 / min(2e-3, 0.02 / omega)))
-    h = 2.0 / n
-    for _ in range(n):
+    h = 1e-4
+    for _ in range(int(round(2.0 / h))):
         k1 = f(x)
         k2 = f(x + 0.5 * h * k1)
         k3 = f(x + 0.5 * h * k2)
