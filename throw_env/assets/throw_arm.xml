@@ -34,14 +34,21 @@
     <material name="target" rgba="0.9 0.15 0.15 0.5"/>
   </asset>
 
+  <custom>
+    <!-- ROBOTIS XW540-T140-R at 14.8 V (a 4S LiPo): no-load speed 88 rev/min = 9.215 rad/s
+         (e-Manual, specifications), per joint (shoulder, elbow). The environment's servo model
+         lets the motoring torque fall linearly from the stall torque to zero at this speed. -->
+    <numeric name="no_load_speed" data="9.215 9.215"/>
+  </custom>
+
   <default>
     <default class="throw_arm">
       <!-- Nominal joints: no friction loss, damping or armature (the presets add them). -->
       <joint type="hinge" axis="0 -1 0" damping="0" frictionloss="0" armature="0"/>
-      <!-- ROBOTIS XW540-T140-R at 12.0 V: stall torque 6.9 N*m (e-Manual, specifications).
+      <!-- ROBOTIS XW540-T140-R at 14.8 V: stall torque 8.3 N*m (e-Manual, specifications).
            ctrl is joint torque in N*m. The speed-dependent part of the servo's limit
-           (no-load speed 72 rev/min = 7.54 rad/s) is applied by the environment. -->
-      <motor gear="1" ctrlrange="-6.9 6.9"/>
+           (custom/no_load_speed) is applied by the environment. -->
+      <motor gear="1" ctrlrange="-8.3 8.3"/>
       <default class="visual">
         <geom contype="0" conaffinity="0" group="2" density="0"/>
       </default>
@@ -97,7 +104,7 @@
       <freejoint name="ball"/>
       <inertial pos="0 0 0" mass="0.0577" diaginertia="4.32e-5 4.32e-5 4.32e-5"/>
       <geom name="ball" type="sphere" size="0.0335" material="ball" density="0"
-        friction="0.8 0.005 0.0001" solref="0.005 1"/>
+        friction="0.8 0.005 0.0001" solref="0.005 1" fluidshape="ellipsoid"/>
     </body>
 
     <!-- The target: a mocap body that the environment moves at reset. The disc shows the

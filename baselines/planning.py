@@ -1,0 +1,411 @@
+"""Throw planning: from a target to a release state and a joint trajectory.
+
+The chain of the poster (DESIGN.md sections 2-3):
+
+1. **Release velocity** from drag-free projectile maths. A ball released at ``p_r`` with speed
+   ``v`` at angle ``phi`` above the horizontal passes a point ``dx`` ahead and ``dz`` above::
+
+       v^2 = g dx^2 / (2 cos^2(phi) (dx tan(phi) - dz)),   flight time dx / (v cos(phi))
+
+   and it is descending there when ``tan(phi) > 2 dz / dx``. The minimum-speed angle is
+   ``phi* = (pi/2 + atan2(dz, dx)) / 2``.
+2. **Release point and angle** searched over a grid of arm configurations (the reachable
+   workspace, inside the joint range and away from the straight-arm singularity) and angles.
+3. **Joint state at release**: the grid is in joint space, so IK is implicit; the joint speeds
+   are ``qd_r = J(q_r)^-1 v`` (the poster's method, :func:`baselines.kinematics.joint_velocity`).
+4. **Trajectory**: quintics from rest at the start pose through a wind-up (rest) to
+   ``(q_r, qd_r)`` at ``t_r``, then a follow-through to rest inside the joint limits.
+5. **Feasibility**: inverse dynamics of the analytic model (with the ball as payload) along the
+   plan must stay inside ``torque_fraction`` of the servo's torque-speed limit; an infeasible
+   plan is retimed (slower swing), and a target with no feasible plan is rejected.
+
+Objective (``mode="least_effort"``, the default): the release with the lowest joint-speed
+utilisation ``max_i |qd_r,i| / qd_no_load,i``, since the servo's torque falls with speed and
+speed is what limits this arm. ``mode="fixed_angle"`` fixes ``phi`` (``release_angle``);
+``mode="min_speed"`` uses ``phi*`` and the lowest release speed.
+
+World frame: x forward, z up, m. Joint angles rad, speeds rad/s, torques N m.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Literal
+
+import numpy as np
+
+from baselines.arm_params import ArmParams, payload_from_mjmodel
+from baselines.dynamics import inverse_dynamics_terms
+from baselines.kinematics import forward_kinematics, joint_velocity
+from baselines.trajectory import Knot, PiecewiseQuintic
+from throw_env.servo import available_torque
+from throw_env.throw_arm_v0 import THROWABLE_DISTANCE, THROWABLE_HEIGHT
+
+Mode = Literal["least_effort", "fixed_angle", "min_speed"]
+MODES = ("least_effort", "fixed_angle", "min_speed")
+
+
+def projectile_speed(dx: Any, dz: Any, angle: Any, g: float) -> np.ndarray:
+    """Release speed (m/s) to pass ``(dx, dz)`` from the release point at ``angle`` (rad),
+    descending; NaN where no such throw exists. Broadcasts over its arguments."""
+    dx, dz, angle = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (dx, dz, angle)))
+    tan = np.tan(angle)
+    denom = 2.0 * np.cos(angle) ** 2 * (dx * tan - dz)
+    ok = (dx > 0) & (denom > 0) & (tan * dx > 2.0 * dz)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        speed = np.sqrt(g * dx * dx / denom)
+    return np.where(ok, speed, np.nan)
+
+
+def min_speed_angle(dx: Any, dz: Any) -> np.ndarray:
+    """``phi* = (pi/2 + atan2(dz, dx)) / 2``, rad: the launch angle of least speed."""
+    return 0.5 * (0.5 * np.pi + np.arctan2(dz, dx))
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmLimits:
+    """Joint range (rad) and the servo's stall torque (N m) and no-load speed (rad/s), per joint."""
+
+    q_low: np.ndarray
+    q_high: np.ndarray
+    stall_torque: np.ndarray
+    no_load_speed: np.ndarray
+
+    @classmethod
+    def from_mjmodel(cls, model: Any) -> ArmLimits:
+        """Read the limits from the MJCF: joint ranges, actuator ctrlrange, custom numeric."""
+        rng = np.array([model.joint(j).range for j in ("shoulder", "elbow")], dtype=float)
+        return cls(
+            q_low=rng[:, 0].copy(),
+            q_high=rng[:, 1].copy(),
+            stall_torque=np.array(
+                [model.actuator(a).ctrlrange[1] for a in ("shoulder", "elbow")], dtype=float
+            ),
+            no_load_speed=np.asarray(model.numeric("no_load_speed").data, dtype=float).copy(),
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class ThrowPlan:
+    """A planned throw. Positions and velocities are (x, z) in the world frame."""
+
+    target: np.ndarray
+    release_position: np.ndarray
+    release_velocity: np.ndarray
+    release_speed: float
+    release_angle: float
+    q_release: np.ndarray
+    qd_release: np.ndarray
+    release_time: float
+    flight_time: float
+    trajectory: PiecewiseQuintic
+    peak_torque: np.ndarray
+    torque_utilisation: float
+    speed_utilisation: float
+
+
+class ThrowPlanner:
+    """Plans throws for the arm from the analytic model's point of view.
+
+    Args:
+        params: the arm's parameters *with the ball as payload* (the swing carries it).
+        limits: joint range and servo limits.
+        shoulder: shoulder axis position (x, z) in the world, m.
+        control_dt: the controller's period, s; plan times are multiples of it.
+        mode: ``"least_effort"``, ``"fixed_angle"`` or ``"min_speed"`` (module docstring).
+        release_angle: rad, for ``mode="fixed_angle"``.
+        speed_fraction: largest joint speed at release as a fraction of the no-load speed.
+        torque_fraction: largest planned torque as a fraction of the torque available at that
+            speed; the rest is left to feedback.
+        min_sin_elbow: smallest ``sin(q2)`` at release, away from the straight-arm singularity.
+        joint_margin: rad kept from each joint limit at release and the via points.
+        windup_time: s from the start to the wind-up's extreme.
+        swing_time: s from the wind-up to release (the first try; retiming lengthens it).
+        follow_time: s of follow-through, at most.
+        max_release_time: s; no plan releases later (the env truncates at its swing limit).
+        grid_step: rad between release configurations in the search.
+        angle_step: rad between release angles in the search (from -10 to 70 deg).
+
+    Raises:
+        ValueError: for an unknown mode, a missing or bad ``release_angle``, or fractions
+            outside (0, 1].
+    """
+
+    def __init__(
+        self,
+        params: ArmParams,
+        limits: ArmLimits,
+        shoulder: np.ndarray,
+        control_dt: float,
+        mode: Mode = "least_effort",
+        release_angle: float | None = None,
+        speed_fraction: float = 0.75,
+        torque_fraction: float = 0.7,
+        min_sin_elbow: float = 0.25,
+        joint_margin: float = 0.15,
+        windup_time: float = 0.2,
+        swing_time: float = 0.2,
+        follow_time: float = 0.2,
+        max_release_time: float = 0.7,
+        grid_step: float = 0.05,
+        angle_step: float = math.radians(5.0),
+    ):
+        if mode not in MODES:
+            raise ValueError(f"mode = {mode!r}; valid modes: {list(MODES)}")
+        if mode == "fixed_angle":
+            if release_angle is None or not (-0.5 * math.pi < release_angle < 0.5 * math.pi):
+                raise ValueError(
+                    f"release_angle = {release_angle!r}: mode 'fixed_angle' needs an angle in "
+                    "(-pi/2, pi/2) rad"
+                )
+        for name, value in (("speed_fraction", speed_fraction), ("torque_fraction", torque_fraction)):
+            if not 0.0 < value <= 1.0:
+                raise ValueError(f"{name} = {value!r}: must lie in (0, 1]")
+        self.params = params
+        self.limits = limits
+        self.shoulder = np.asarray(shoulder, dtype=float)
+        self.control_dt = float(control_dt)
+        self.mode = mode
+        self.release_angle = release_angle
+        self.speed_fraction = speed_fraction
+        self.torque_fraction = torque_fraction
+        self.min_sin_elbow = min_sin_elbow
+        self.joint_margin = joint_margin
+        self.windup_time = self._round(windup_time)
+        self.swing_time = self._round(swing_time)
+        self.follow_time = self._round(follow_time)
+        self.max_release_time = max_release_time
+        self._build_grid(grid_step)
+        self._angle_grid = np.arange(math.radians(-10.0), math.radians(70.0) + 1e-9, angle_step)
+
+    @classmethod
+    def from_env(cls, env: Any, **kwargs: Any) -> ThrowPlanner:
+        """A planner with the nominal model of a ThrowArm env (its MJCF; not the perturbations)."""
+        base = env.unwrapped
+        model = base.model
+        params = nominal_params_with_ball(base)
+        return cls(
+            params,
+            ArmLimits.from_mjmodel(model),
+            base.shoulder_position,
+            base.dt,
+            **kwargs,
+        )
+
+    # --- Search ------------------------------------------------------------------------------
+
+    def _round(self, t: float) -> float:
+        return max(1, round(t / self.control_dt)) * self.control_dt
+
+    def _build_grid(self, step: float) -> None:
+        lim, m = self.limits, self.joint_margin
+        q2_lo = max(lim.q_low[1] + m, math.asin(self.min_sin_elbow))
+        q2_hi = min(lim.q_high[1] - m, math.pi - math.asin(self.min_sin_elbow))
+        q1 = np.arange(lim.q_low[0] + m, lim.q_high[0] - m + 1e-9, step)
+        q2 = np.arange(q2_lo, q2_hi + 1e-9, step)
+        g1, g2 = np.meshgrid(q1, q2, indexing="ij")
+        self._grid_q = np.stack([g1.ravel(), g2.ravel()], axis=1)
+        p = self.params
+        s1, c1 = np.sin(self._grid_q[:, 0]), np.cos(self._grid_q[:, 0])
+        s12, c12 = np.sin(self._grid_q.sum(1)), np.cos(self._grid_q.sum(1))
+        self._grid_p = self.shoulder + np.stack(
+            [p.l1 * c1 + p.l2 * c12, p.l1 * s1 + p.l2 * s12], axis=1
+        )
+        det = p.l1 * p.l2 * np.sin(self._grid_q[:, 1])
+        # J^-1 rows (see kinematics.joint_velocity), per configuration.
+        self._grid_jinv = np.stack(
+            [
+                np.stack([p.l2 * c12, p.l2 * s12], axis=1),
+                np.stack([-p.l1 * c1 - p.l2 * c12, -p.l1 * s1 - p.l2 * s12], axis=1),
+            ],
+            axis=1,
+        ) / det[:, None, None]
+
+    def candidates(
+        self, target: np.ndarray, q_start: np.ndarray
+    ) -> list[tuple[float, int, float, float]]:
+        """Releases ``(objective, grid index, angle, speed)``, best first, that are inside the
+        speed limit and whose wind-up from ``q_start`` leaves time to release by
+        ``max_release_time`` (an estimate; :meth:`plan` checks the real trajectory)."""
+        target = np.asarray(target, dtype=float)
+        dx = target[0] - self._grid_p[:, 0]
+        dz = target[1] - self._grid_p[:, 1]
+        if self.mode == "fixed_angle":
+            angles = np.full((len(dx), 1), float(self.release_angle))
+        elif self.mode == "min_speed":
+            angles = min_speed_angle(dx, dz)[:, None]
+        else:
+            angles = np.broadcast_to(self._angle_grid, (len(dx), len(self._angle_grid)))
+        speed = projectile_speed(dx[:, None], dz[:, None], angles, self.params.g)
+        vel = np.stack([speed * np.cos(angles), speed * np.sin(angles)], axis=-1)
+        jinv = self._grid_jinv[:, None]  # (n, 1, 2, 2) against vel (n, k, 2)
+        qd = jinv[..., 0] * vel[..., 0:1] + jinv[..., 1] * vel[..., 1:2]
+        util = np.max(np.abs(qd) / self.limits.no_load_speed, axis=-1)
+        lim, m = self.limits, self.joint_margin
+        q_w = np.clip(self._grid_q[:, None, :] - 0.5 * qd * self.swing_time, lim.q_low + m, lim.q_high - m)
+        windup = self._windup_estimate(np.asarray(q_start, dtype=float), q_w)
+        ok = (
+            np.isfinite(util)
+            & (util <= self.speed_fraction)
+            & (windup + self.swing_time <= self.max_release_time + 1e-9)
+        )
+        objective = speed if self.mode == "min_speed" else util
+        idx = np.argwhere(ok)
+        order = np.argsort(objective[ok], kind="stable")
+        return [
+            (float(objective[i, k]), int(i), float(angles[i, k]), float(speed[i, k]))
+            for i, k in idx[order]
+        ]
+
+    def plan(self, target: np.ndarray, q_start: np.ndarray, max_tries: int = 40) -> ThrowPlan:
+        """The best feasible throw from rest at ``q_start`` to ``target`` (x, z), world frame.
+
+        Raises:
+            ValueError: if the target is not finite, or no release state within the joint range,
+                speed limit and torque limit reaches it (naming the throwable range).
+        """
+        target = np.asarray(target, dtype=float)
+        q_start = np.asarray(q_start, dtype=float)
+        if target.shape != (2,) or not np.all(np.isfinite(target)):
+            raise ValueError(f"target = {target!r}: must be two finite numbers (x, z) in m")
+        reasons: list[str] = []
+        tried = 0
+        for _, i, angle, speed in self.candidates(target, q_start):
+            if tried >= max_tries:
+                break
+            tried += 1
+            plan, reason = self._plan_release(target, q_start, i, angle, speed)
+            if plan is not None:
+                return plan
+            reasons.append(reason)
+        why = reasons[0] if reasons else "no release within the joint speed limit reaches it"
+        raise ValueError(
+            f"target ({target[0]:.3f}, {target[1]:.3f}) m cannot be thrown to: {why}. "
+            f"The throwable range is x in {list(THROWABLE_DISTANCE)} m, "
+            f"z in {list(THROWABLE_HEIGHT)} m (mode {self.mode!r})"
+        )
+
+    def _plan_release(
+        self, target: np.ndarray, q_start: np.ndarray, i: int, angle: float, speed: float
+    ) -> tuple[ThrowPlan | None, str]:
+        q_r = self._grid_q[i].copy()
+        v = speed * np.array([math.cos(angle), math.sin(angle)])
+        qd_r = joint_velocity(self.params, q_r, v)
+        swing = self.swing_time
+        reason = "it would release after max_release_time"
+        while True:
+            traj = self._trajectory(q_start, q_r, qd_r, swing)
+            release_time = traj.knots[2].t
+            if release_time > self.max_release_time + 1e-9:
+                break
+            ok, reason, peak, util = self.check(traj)
+            if ok:
+                p_r = self.shoulder + forward_kinematics(self.params, q_r)
+                return (
+                    ThrowPlan(
+                        target=target.copy(),
+                        release_position=p_r,
+                        release_velocity=v,
+                        release_speed=speed,
+                        release_angle=angle,
+                        q_release=q_r,
+                        qd_release=qd_r,
+                        release_time=release_time,
+                        flight_time=(target[0] - p_r[0]) / (speed * math.cos(angle)),
+                        trajectory=traj,
+                        peak_torque=peak,
+                        torque_utilisation=util,
+                        speed_utilisation=float(np.max(np.abs(qd_r) / self.limits.no_load_speed)),
+                    ),
+                    "",
+                )
+            if "joint range" in reason:
+                break
+            swing = self._round(swing * 1.25)
+        return None, reason
+
+    def _trajectory(
+        self, q_start: np.ndarray, q_r: np.ndarray, qd_r: np.ndarray, swing: float
+    ) -> PiecewiseQuintic:
+        lim, m = self.limits, self.joint_margin
+        lo, hi = lim.q_low + m, lim.q_high - m
+        zero = np.zeros(2)
+        # Wind-up: far enough back that the swing is the monotone quintic with D = qd_r T / 2.
+        q_w = np.clip(q_r - 0.5 * qd_r * swing, lo, hi)
+        # Follow-through: brake over the room left before the limits, at most follow_time.
+        room = np.where(qd_r > 0, lim.q_high - q_r, q_r - lim.q_low) - 0.5 * m
+        with np.errstate(divide="ignore"):
+            t_room = np.where(np.abs(qd_r) > 1e-9, 2.0 * room / np.abs(qd_r), np.inf)
+        t_follow = max(self.control_dt * 5, min(self.follow_time, float(np.min(t_room))))
+        t_follow = self._round(t_follow)
+        q_f = q_r + 0.5 * qd_r * t_follow
+        t_w = self._windup_duration(q_start, q_w)
+        t_r = t_w + swing
+        return PiecewiseQuintic(
+            [
+                Knot(0.0, q_start, zero, zero),
+                Knot(t_w, q_w, zero, zero),
+                Knot(t_r, q_r, qd_r, zero),
+                Knot(t_r + t_follow, q_f, zero, zero),
+            ]
+        )
+
+    def _windup_estimate(self, q_start: np.ndarray, q_w: np.ndarray) -> np.ndarray:
+        """Shortest rest-to-rest quintic time (s) with peak speed 1.875 D / T inside the speed
+        limit, and at least ``windup_time``; over the last axis of ``q_w``."""
+        peak = 1.875 * np.abs(q_w - q_start) / (self.speed_fraction * self.limits.no_load_speed)
+        return np.maximum(self.windup_time, np.max(peak, axis=-1))
+
+    def _windup_duration(self, q_start: np.ndarray, q_w: np.ndarray) -> float:
+        return self._round(float(self._windup_estimate(q_start, q_w)))
+
+    def check(self, traj: PiecewiseQuintic) -> tuple[bool, str, np.ndarray, float]:
+        """Check a plan against the joint range and the torque-speed limit, at every control
+        step. Returns ``(ok, reason, peak |tau| per joint, largest torque utilisation)``."""
+        lim = self.limits
+        n = int(round(traj.end_time / self.control_dt))
+        times = np.arange(n + 1) * self.control_dt
+        q, qd, qdd = traj.sample(times)
+        if np.any(q < lim.q_low) or np.any(q > lim.q_high):
+            bad = np.argwhere((q < lim.q_low) | (q > lim.q_high))[0]
+            return (
+                False,
+                f"the plan leaves the joint range: q{bad[1] + 1} = {q[bad[0], bad[1]]:.3f} rad "
+                f"at t = {times[bad[0]]:.3f} s, range [{lim.q_low[bad[1]]}, {lim.q_high[bad[1]]}]",
+                np.zeros(2),
+                float("inf"),
+            )
+        tau = np.array(
+            [inverse_dynamics_terms(self.params, *q[k], *qd[k], *qdd[k]) for k in range(n + 1)]
+        )
+        low, high = available_torque(qd, lim.stall_torque, lim.no_load_speed)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            use = np.where(tau >= 0, tau / high, tau / low)
+        use = np.where(np.isnan(use), np.inf, use)
+        worst = float(np.max(use))
+        peak = np.max(np.abs(tau), axis=0)
+        if worst > self.torque_fraction:
+            k, j = np.unravel_index(int(np.argmax(use)), use.shape)
+            return (
+                False,
+                f"it needs {tau[k, j]:.2f} N m at joint {j + 1} at t = {times[k]:.3f} s where "
+                f"{self.torque_fraction:.0%} of the servo's limit is "
+                f"{self.torque_fraction * (high[k, j] if tau[k, j] >= 0 else -low[k, j]):.2f} N m",
+                peak,
+                worst,
+            )
+        return True, "", peak, worst
+
+
+def nominal_params_with_ball(env: Any) -> ArmParams:
+    """The analytic model of a ThrowArm env's nominal MJCF, with the held ball as payload.
+
+    Reads a fresh compile of the env's XML, so perturbations applied to the live model stay
+    unknown to the controller.
+    """
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(env.unwrapped.fullpath)
+    mass, inertia = payload_from_mjmodel(model)
+    return ArmParams.from_mjmodel(model).with_payload(mass, inertia)

@@ -1,0 +1,173 @@
+"""The analytic reference policy: plan a throw from the observed target, track it, release.
+
+``AnalyticThrowPolicy`` is the poster's whole chain acting in the simulator. It is built from
+the env's nominal MJCF (``ArmParams.from_mjmodel``), so the perturbations of the ``realistic``
+and ``hard`` presets stay unknown to it. It can be called as ``policy(obs) -> action`` or
+through Stable-Baselines3's ``predict`` so that evaluation code treats it like a trained model.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Literal
+
+import numpy as np
+
+from baselines.controllers import (
+    DEFAULT_KP,
+    DEFAULT_KV,
+    CartesianFeedbackLinearization,
+    JointFeedbackLinearization,
+)
+from baselines.planning import ThrowPlan, ThrowPlanner
+from throw_env.servo import available_torque
+from throw_env.throw_arm_v0 import OBSERVATION_NAMES
+
+Controller = Literal["joint", "cartesian"]
+CONTROLLERS = ("joint", "cartesian")
+
+_OBS = {name: i for i, name in enumerate(OBSERVATION_NAMES)}
+_Q = [_OBS["q_shoulder"], _OBS["q_elbow"]]
+_QD = [_OBS["qd_shoulder"], _OBS["qd_elbow"]]
+_TARGET = [_OBS["target_x"], _OBS["target_z"]]
+_TIME = _OBS["time"]
+
+
+@dataclasses.dataclass
+class EpisodeState:
+    """What the policy remembers within one episode."""
+
+    plan: ThrowPlan
+    saturated_steps: int = 0
+    last_torque: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
+    last_reference: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+
+class AnalyticThrowPolicy:
+    """Plans with :class:`baselines.planning.ThrowPlanner` and tracks with feedback linearization.
+
+    Args:
+        env: a ThrowArm env (any wrapper around one); only its nominal model and timing are read.
+        controller: ``"joint"`` (computed torque) or ``"cartesian"`` (operational space).
+        kp: position gain, 1/s^2 (default 1600: both poles at -40 rad/s).
+        kv: velocity gain, 1/s (default 80).
+        feedforward_lead: fraction of a control step ahead at which the reference acceleration
+            is read; 0.5 (the middle of the zero-order hold) halves the hold's tracking error.
+        **planner_kwargs: passed to :class:`ThrowPlanner` (``mode``, ``release_angle``, ...).
+
+    Raises:
+        ValueError: for an unknown controller.
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        controller: Controller = "joint",
+        kp: float = DEFAULT_KP,
+        kv: float = DEFAULT_KV,
+        feedforward_lead: float = 0.5,
+        **planner_kwargs: Any,
+    ):
+        if controller not in CONTROLLERS:
+            raise ValueError(f"controller = {controller!r}; valid controllers: {list(CONTROLLERS)}")
+        base = env.unwrapped
+        self.planner = ThrowPlanner.from_env(env, **planner_kwargs)
+        self.params = self.planner.params
+        cls = JointFeedbackLinearization if controller == "joint" else CartesianFeedbackLinearization
+        self.controller = cls(self.params, kp=kp, kv=kv)
+        self.controller_name = controller
+        self.dt = float(base.dt)
+        self.torque_limit = self.planner.limits.stall_torque
+        self.no_load_speed = self.planner.limits.no_load_speed
+        self.feedforward_lead = float(feedforward_lead)
+        self._episodes: list[EpisodeState | None] = [None]
+
+    # --- Calling conventions -----------------------------------------------------------------
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """The action ``(3,)`` for one observation; a new episode is noticed by itself."""
+        action, _ = self.predict(obs)
+        return action
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, None]:
+        """SB3's interface: ``(action, state)`` for one observation ``(12,)`` or a batch
+        ``(n_envs, 12)``. ``episode_start`` (per env) forces a re-plan; without it, a new
+        episode is recognised from the observation (time 0, or a new target)."""
+        obs = np.asarray(observation, dtype=float)
+        batch = obs.reshape(-1, obs.shape[-1])
+        if len(self._episodes) != len(batch):
+            self._episodes = [None] * len(batch)
+        starts = np.zeros(len(batch), bool) if episode_start is None else np.asarray(episode_start)
+        actions = np.array(
+            [self._act(k, row, bool(starts.reshape(-1)[k])) for k, row in enumerate(batch)],
+            dtype=np.float32,
+        )
+        return (actions if obs.ndim == 2 else actions[0]), None
+
+    def reset(self) -> None:
+        """Forget every episode (the next call plans again)."""
+        self._episodes = [None] * len(self._episodes)
+
+    # --- What the policy exposes for logging and residual learning ----------------------------
+
+    @property
+    def plan(self) -> ThrowPlan | None:
+        """The current plan of the first (or only) env."""
+        episode = self._episodes[0]
+        return None if episode is None else episode.plan
+
+    def episode(self, k: int = 0) -> EpisodeState | None:
+        return self._episodes[k]
+
+    def reference(self, k: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The planned ``(q_d, qd_d, qdd_d)`` used at the last step of env ``k``."""
+        episode = self._episodes[k]
+        return None if episode is None else episode.last_reference
+
+    def base_torque(self, obs: np.ndarray, k: int = 0) -> np.ndarray:
+        """The torque (N m) the controller wants now, before saturation (no side effects
+        beyond planning a new episode)."""
+        episode = self._episode_for(k, obs, False)
+        return self._control(episode, obs)[0]
+
+    # --- Internals ---------------------------------------------------------------------------
+
+    def _episode_for(self, k: int, obs: np.ndarray, start: bool) -> EpisodeState:
+        episode = self._episodes[k]
+        new = (
+            start
+            or episode is None
+            or obs[_TIME] < 0.5 * self.dt
+            or not np.allclose(obs[_TARGET], episode.plan.target, atol=1e-9)
+        )
+        if new:
+            plan = self.planner.plan(obs[_TARGET], obs[_Q])
+            episode = EpisodeState(plan=plan)
+            self._episodes[k] = episode
+        return episode
+
+    def _control(self, episode: EpisodeState, obs: np.ndarray):
+        t = float(obs[_TIME])
+        traj = episode.plan.trajectory
+        q_d, qd_d, _ = traj(t)
+        _, _, qdd_d = traj(t + self.feedforward_lead * self.dt)
+        tau = self.controller(obs[_Q], obs[_QD], q_d, qd_d, qdd_d)
+        return tau, (q_d, qd_d, qdd_d)
+
+    def _act(self, k: int, obs: np.ndarray, start: bool) -> np.ndarray:
+        episode = self._episode_for(k, obs, start)
+        tau, reference = self._control(episode, obs)
+        low, high = available_torque(obs[_QD], self.torque_limit, self.no_load_speed)
+        applied = np.clip(tau, low, high)
+        if np.any(applied != tau):
+            episode.saturated_steps += 1
+        episode.last_torque = applied
+        episode.last_reference = reference
+        release = 1.0 if obs[_TIME] >= episode.plan.release_time - 0.5 * self.dt else -1.0
+        return np.array([*(applied / self.torque_limit), release])

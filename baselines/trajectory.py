@@ -1,0 +1,108 @@
+"""Joint trajectories: quintic polynomials through via points (DESIGN.md section 3).
+
+Each segment joins two knots ``(t, q, qd, qdd)`` with a quintic per joint, so a chain of
+segments is continuous in position, velocity and acceleration (C2). A throw is three
+segments::
+
+    start (rest) --> wind-up (rest, the back-swing's extreme) --> release (q_r, qd_r)
+                 --> follow-through (rest, inside the joint limits)
+
+Arrays: ``q`` has shape ``(2,)`` (rad), ``qd`` rad/s, ``qdd`` rad/s^2, times in s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class Knot:
+    """A via point: time (s), joint angles (rad), speeds (rad/s), accelerations (rad/s^2)."""
+
+    t: float
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+def quintic_coefficients(
+    duration: float,
+    q0: np.ndarray,
+    qd0: np.ndarray,
+    qdd0: np.ndarray,
+    q1: np.ndarray,
+    qd1: np.ndarray,
+    qdd1: np.ndarray,
+) -> np.ndarray:
+    """Coefficients ``c`` (shape ``(6, n)``) of ``q(s) = sum_k c_k s^k``, ``s in [0, T]``, that meet
+    position, velocity and acceleration at both ends (the standard quintic of Craig, ch. 7)."""
+    T = float(duration)
+    q0, qd0, qdd0, q1, qd1, qdd1 = (np.asarray(v, dtype=float) for v in (q0, qd0, qdd0, q1, qd1, qdd1))
+    c0, c1, c2 = q0, qd0, qdd0 / 2.0
+    h = q1 - q0 - qd0 * T - qdd0 * T * T / 2.0
+    dv = qd1 - qd0 - qdd0 * T
+    da = qdd1 - qdd0
+    c3 = (20.0 * h - 8.0 * dv * T + da * T * T) / (2.0 * T**3)
+    c4 = (-30.0 * h + 14.0 * dv * T - 2.0 * da * T * T) / (2.0 * T**4)
+    c5 = (12.0 * h - 6.0 * dv * T + da * T * T) / (2.0 * T**5)
+    return np.stack([c0, c1, c2, c3, c4, c5])
+
+
+class PiecewiseQuintic:
+    """A C2 joint trajectory through knots; holds the last knot after the end.
+
+    Args:
+        knots: at least two, with strictly increasing times.
+
+    Raises:
+        ValueError: if the times do not increase or a knot is not finite.
+    """
+
+    def __init__(self, knots: list[Knot]):
+        if len(knots) < 2:
+            raise ValueError(f"a trajectory needs >= 2 knots, got {len(knots)}")
+        for a, b in zip(knots, knots[1:], strict=False):
+            if not b.t > a.t:
+                raise ValueError(f"knot times must increase: {a.t} then {b.t}")
+        for k in knots:
+            if not all(np.all(np.isfinite(v)) for v in (k.q, k.qd, k.qdd)) or not math.isfinite(k.t):
+                raise ValueError(f"knot at t = {k.t} is not finite: q={k.q}, qd={k.qd}, qdd={k.qdd}")
+        self.knots = list(knots)
+        self._times = np.array([k.t for k in knots])
+        self._coeffs = [
+            quintic_coefficients(b.t - a.t, a.q, a.qd, a.qdd, b.q, b.qd, b.qdd)
+            for a, b in zip(knots, knots[1:], strict=False)
+        ]
+
+    @property
+    def start_time(self) -> float:
+        return float(self._times[0])
+
+    @property
+    def end_time(self) -> float:
+        return float(self._times[-1])
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Desired ``(q, qd, qdd)`` at time ``t``; before the start and after the end the first
+        and last knots hold (at rest if they are at rest)."""
+        if t <= self._times[0]:
+            k = self.knots[0]
+            return k.q.copy(), k.qd.copy(), k.qdd.copy()
+        if t >= self._times[-1]:
+            k = self.knots[-1]
+            return k.q.copy(), k.qd.copy(), k.qdd.copy()
+        i = int(np.searchsorted(self._times, t, side="right")) - 1
+        s = t - self._times[i]
+        c = self._coeffs[i]
+        q = c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))))
+        qd = c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))
+        qdd = 2 * c[2] + s * (6 * c[3] + s * (12 * c[4] + s * 20 * c[5]))
+        return q, qd, qdd
+
+    def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q, qd, qdd)`` at each time, each of shape ``(len(times), 2)``."""
+        out = [self(float(t)) for t in times]
+        return tuple(np.array([o[i] for o in out]) for i in range(3))  # type: ignore[return-value]

@@ -1,0 +1,31 @@
+"""The servo's torque-speed limit, shared by the simulator and the controller's planner.
+
+A DC servo under current control delivers up to its stall torque at rest; in the direction of
+motion the torque it can add falls linearly to zero at its no-load speed (back-EMF eats the
+supply voltage). Braking, against the motion, is limited by the stall torque. Pure NumPy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def available_torque(
+    qd: np.ndarray, stall_torque: np.ndarray, no_load_speed: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Torque limits ``(low, high)`` at joint speeds ``qd``, N m::
+
+        tau_motoring(qd) = tau_stall * max(0, 1 - |qd| / qd_no_load)
+        high = tau_motoring if qd > 0 else tau_stall
+        low  = -tau_motoring if qd < 0 else -tau_stall
+
+    Args:
+        qd: joint speeds, rad/s, any shape broadcastable with the limits.
+        stall_torque: stall torque per joint, N m.
+        no_load_speed: no-load speed per joint, rad/s.
+    """
+    qd = np.asarray(qd, dtype=float)
+    motoring = stall_torque * np.clip(1.0 - np.abs(qd) / no_load_speed, 0.0, 1.0)
+    high = np.where(qd > 0, motoring, stall_torque)
+    low = -np.where(qd < 0, motoring, stall_torque)
+    return low, high
