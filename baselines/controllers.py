@@ -137,7 +137,10 @@ def _hand_terms(
     x = (p.l1 * c1 + p.l2 * c12, p.l1 * s1 + p.l2 * s12)
     jac = (-p.l1 * s1 - p.l2 * s12, -p.l2 * s12, p.l1 * c1 + p.l2 * c12, p.l2 * c12)
     xd = (jac[0] * w1 + jac[1] * w2, jac[2] * w1 + jac[3] * w2)
-    jdot_qd = (-p.l1 * c1 * w1 * w1 - p.l2 * c12 * w12 * w12, -p.l1 * s1 * w1 * w1 - p.l2 * s12 * w12 * w12)
+    jdot_qd = (
+        -p.l1 * c1 * w1 * w1 - p.l2 * c12 * w12 * w12,
+        -p.l1 * s1 * w1 * w1 - p.l2 * s12 * w12 * w12,
+    )
     return x, xd, jac, jdot_qd
 
 

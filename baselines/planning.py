@@ -159,7 +159,10 @@ class ThrowPlanner:
                     f"release_angle = {release_angle!r}: mode 'fixed_angle' needs an angle in "
                     "(-pi/2, pi/2) rad"
                 )
-        for name, value in (("speed_fraction", speed_fraction), ("torque_fraction", torque_fraction)):
+        for name, value in (
+            ("speed_fraction", speed_fraction),
+            ("torque_fraction", torque_fraction),
+        ):
             if not 0.0 < value <= 1.0:
                 raise ValueError(f"{name} = {value!r}: must lie in (0, 1]")
         self.params = params
@@ -214,13 +217,16 @@ class ThrowPlanner:
         )
         det = p.l1 * p.l2 * np.sin(self._grid_q[:, 1])
         # J^-1 rows (see kinematics.joint_velocity), per configuration.
-        self._grid_jinv = np.stack(
-            [
-                np.stack([p.l2 * c12, p.l2 * s12], axis=1),
-                np.stack([-p.l1 * c1 - p.l2 * c12, -p.l1 * s1 - p.l2 * s12], axis=1),
-            ],
-            axis=1,
-        ) / det[:, None, None]
+        self._grid_jinv = (
+            np.stack(
+                [
+                    np.stack([p.l2 * c12, p.l2 * s12], axis=1),
+                    np.stack([-p.l1 * c1 - p.l2 * c12, -p.l1 * s1 - p.l2 * s12], axis=1),
+                ],
+                axis=1,
+            )
+            / det[:, None, None]
+        )
 
     def candidates(
         self, target: np.ndarray, q_start: np.ndarray
@@ -243,7 +249,9 @@ class ThrowPlanner:
         qd = jinv[..., 0] * vel[..., 0:1] + jinv[..., 1] * vel[..., 1:2]
         util = np.max(np.abs(qd) / self.limits.no_load_speed, axis=-1)
         lim, m = self.limits, self.joint_margin
-        q_w = np.clip(self._grid_q[:, None, :] - 0.5 * qd * self.swing_time, lim.q_low + m, lim.q_high - m)
+        q_w = np.clip(
+            self._grid_q[:, None, :] - 0.5 * qd * self.swing_time, lim.q_low + m, lim.q_high - m
+        )
         windup = self._windup_estimate(np.asarray(q_start, dtype=float), q_w)
         ok = (
             np.isfinite(util)

@@ -73,7 +73,9 @@ class AnalyticThrowPolicy:
         base = env.unwrapped
         self.planner = ThrowPlanner.from_env(env, **planner_kwargs)
         self.params = self.planner.params
-        cls = JointFeedbackLinearization if controller == "joint" else CartesianFeedbackLinearization
+        cls = (
+            JointFeedbackLinearization if controller == "joint" else CartesianFeedbackLinearization
+        )
         self.controller = cls(self.params, kp=kp, kv=kv)
         self.controller_name = controller
         self.dt = float(base.dt)

@@ -40,7 +40,9 @@ def quintic_coefficients(
     """Coefficients ``c`` (shape ``(6, n)``) of ``q(s) = sum_k c_k s^k``, ``s in [0, T]``, that meet
     position, velocity and acceleration at both ends (the standard quintic of Craig, ch. 7)."""
     T = float(duration)
-    q0, qd0, qdd0, q1, qd1, qdd1 = (np.asarray(v, dtype=float) for v in (q0, qd0, qdd0, q1, qd1, qdd1))
+    q0, qd0, qdd0, q1, qd1, qdd1 = (
+        np.asarray(v, dtype=float) for v in (q0, qd0, qdd0, q1, qd1, qdd1)
+    )
     c0, c1, c2 = q0, qd0, qdd0 / 2.0
     h = q1 - q0 - qd0 * T - qdd0 * T * T / 2.0
     dv = qd1 - qd0 - qdd0 * T
@@ -68,8 +70,12 @@ class PiecewiseQuintic:
             if not b.t > a.t:
                 raise ValueError(f"knot times must increase: {a.t} then {b.t}")
         for k in knots:
-            if not all(np.all(np.isfinite(v)) for v in (k.q, k.qd, k.qdd)) or not math.isfinite(k.t):
-                raise ValueError(f"knot at t = {k.t} is not finite: q={k.q}, qd={k.qd}, qdd={k.qdd}")
+            if not all(np.all(np.isfinite(v)) for v in (k.q, k.qd, k.qdd)) or not math.isfinite(
+                k.t
+            ):
+                raise ValueError(
+                    f"knot at t = {k.t} is not finite: q={k.q}, qd={k.qd}, qdd={k.qdd}"
+                )
         self.knots = list(knots)
         self._times = np.array([k.t for k in knots])
         self._coeffs = [

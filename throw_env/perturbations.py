@@ -142,7 +142,9 @@ def _check_domain(name: str, low: float, high: float) -> None:
             f"perturbation 'delay_steps' = ({low}, {high}): must lie in [0, {MAX_DELAY_STEPS}]"
         )
     if name == "com_offset" and max(abs(low), abs(high)) > 0.02:
-        raise ValueError(f"perturbation 'com_offset' = ({low}, {high}): must lie in [-0.02, 0.02] m")
+        raise ValueError(
+            f"perturbation 'com_offset' = ({low}, {high}): must lie in [-0.02, 0.02] m"
+        )
 
 
 @dataclasses.dataclass(frozen=True)

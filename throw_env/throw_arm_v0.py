@@ -50,6 +50,12 @@ OBSERVATION_NAMES: tuple[str, ...] = (
 ACTION_NAMES: tuple[str, ...] = ("tau_shoulder", "tau_elbow", "release")
 
 _JOINTS = ("shoulder", "elbow")
+#: MuJoCo warnings that mean the simulation blew up (MuJoCo then resets its state).
+_INSTABILITY_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+)
 _QD_BOUND = 40.0  # (rad/s) observation bound on joint speed
 _HAND_V_BOUND = 20.0  # (m/s) observation bound on hand speed
 
@@ -464,9 +470,7 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
     def _check_action(self, action: Any) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (3,):
-            raise ValueError(
-                f"action has shape {a.shape}: expected (3,) = {list(ACTION_NAMES)}"
-            )
+            raise ValueError(f"action has shape {a.shape}: expected (3,) = {list(ACTION_NAMES)}")
         if not np.all(np.isfinite(a)):
             raise ValueError(
                 f"action = {a.tolist()} is not finite; every entry of {list(ACTION_NAMES)} "
@@ -505,10 +509,10 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         d = self.data
         self._prev_ball_xz = d.qpos[[self._ball_qpos, self._ball_qpos + 2]].copy()
         d.ctrl[:] = ctrl
-        before = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
+        before = sum(int(d.warning[w].number) for w in _INSTABILITY_WARNINGS)
         mujoco.mj_step(self.model, d, nstep=n_steps)
         mujoco.mj_forward(self.model, d)
-        bad = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number) > before
+        bad = sum(int(d.warning[w].number) for w in _INSTABILITY_WARNINGS) > before
         if bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             self._unstable = True
 
@@ -556,7 +560,11 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
                 [self.data.time, 1.0 if self._released else 0.0],
             ]
         )
-        return np.clip(obs, self._obs_low, self._obs_high)
+        if self._unstable or not np.all(np.isfinite(obs)):
+            # The state is garbage (or MuJoCo's reset of it): report the last sound observation.
+            return self._last_obs.copy()
+        self._last_obs = np.clip(obs, self._obs_low, self._obs_high)
+        return self._last_obs.copy()
 
     def _get_rew(
         self, action: np.ndarray, terminated: bool, truncated: bool
