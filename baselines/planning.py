@@ -287,7 +287,16 @@ class ThrowPlanner:
             if plan is not None:
                 return plan
             reasons.append(reason)
-        why = reasons[0] if reasons else "no release within the joint speed limit reaches it"
+        if reasons:
+            # One example of each kind of rejection, torque first.
+            kinds = {}
+            for r in reasons:
+                kinds.setdefault("torque" if "N m at joint" in r else r.split(":")[0], r)
+            why = f"no feasible plan among {tried} candidate releases; " + "; ".join(
+                sorted(kinds.values(), key=lambda r: "N m at joint" not in r)
+            )
+        else:
+            why = "no release within the joint speed limit reaches it"
         raise ValueError(
             f"target ({target[0]:.3f}, {target[1]:.3f}) m cannot be thrown to: {why}. "
             f"The throwable range is x in {list(THROWABLE_DISTANCE)} m, "

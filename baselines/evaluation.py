@@ -1,0 +1,144 @@
+"""Roll out any policy on ThrowArm envs over seeded episodes and summarise the throws.
+
+A *policy* here is anything with SB3's ``predict(obs, state, episode_start, deterministic)``:
+:class:`baselines.policy.AnalyticThrowPolicy` and trained SB3 models alike.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+#: Seeds held out for evaluation; training scripts draw from below this.
+EVAL_SEED_START = 1_000_000
+
+
+@dataclasses.dataclass(frozen=True)
+class Throw:
+    """What one episode's final ``info`` says about the throw."""
+
+    seed: int
+    target: tuple[float, float]
+    landing_point: tuple[float, float]
+    landing_error: float
+    is_success: bool
+    released: bool
+    peak_torque: float
+    saturated_steps: int
+    steps: int
+    episode_return: float
+
+
+def rollout(env: Any, policy: Any, seed: int) -> Throw:
+    """Run one episode of ``env`` (reset with ``seed``) under ``policy``; return its throw."""
+    obs, _ = env.reset(seed=seed)
+    start, total, steps = True, 0.0, 0
+    while True:
+        action, _ = policy.predict(
+            obs, state=None, episode_start=np.array([start]), deterministic=True
+        )
+        start = False
+        obs, reward, terminated, truncated, info = env.step(action)
+        total += float(reward)
+        steps += 1
+        if terminated or truncated:
+            break
+    landing = info.get("landing_point", np.full(2, np.nan))
+    return Throw(
+        seed=seed,
+        target=tuple(float(v) for v in info["target"]),
+        landing_point=tuple(float(v) for v in landing),
+        landing_error=float(info["landing_error"]),
+        is_success=bool(info["is_success"]),
+        released=bool(np.isfinite(info["release_time"])),
+        peak_torque=float(np.max(info["peak_torque"])),
+        saturated_steps=int(info["saturated_steps"]),
+        steps=steps,
+        episode_return=total,
+    )
+
+
+def evaluate(
+    make_env: Callable[[], Any],
+    make_policy: Callable[[Any], Any],
+    seeds: Sequence[int],
+) -> list[Throw]:
+    """Roll out a fresh policy on a fresh env over ``seeds``."""
+    env = make_env()
+    policy = make_policy(env)
+    try:
+        return [rollout(env, policy, int(s)) for s in seeds]
+    finally:
+        env.close()
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """95 % Wilson score interval for a success rate (good near 0 and 1, unlike +-1.96 sigma)."""
+    if n == 0:
+        return float("nan"), float("nan")
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+@dataclasses.dataclass(frozen=True)
+class Summary:
+    """Statistics over a set of throws. Errors in m, torques in N m."""
+
+    n: int
+    success_rate: float
+    success_ci: tuple[float, float]
+    median_error: float
+    p90_error: float
+    mean_peak_torque: float
+    max_peak_torque: float
+    saturated_episodes: int
+    saturated_steps: int
+
+    @classmethod
+    def of(cls, throws: Sequence[Throw]) -> Summary:
+        errors = np.array([t.landing_error for t in throws])
+        wins = sum(t.is_success for t in throws)
+        peaks = np.array([t.peak_torque for t in throws])
+        return cls(
+            n=len(throws),
+            success_rate=wins / len(throws),
+            success_ci=wilson_interval(wins, len(throws)),
+            median_error=float(np.median(errors)),
+            p90_error=float(np.percentile(errors, 90)),
+            mean_peak_torque=float(peaks.mean()),
+            max_peak_torque=float(peaks.max()),
+            saturated_episodes=sum(t.saturated_steps > 0 for t in throws),
+            saturated_steps=sum(t.saturated_steps for t in throws),
+        )
+
+    def row(self) -> list[str]:
+        lo, hi = self.success_ci
+        return [
+            f"{self.success_rate:.1%} [{lo:.1%}, {hi:.1%}]",
+            f"{self.median_error * 1000:.2f}",
+            f"{self.p90_error * 1000:.2f}",
+            f"{self.mean_peak_torque:.2f} / {self.max_peak_torque:.2f}",
+            f"{self.saturated_episodes} ({self.saturated_steps} steps)",
+        ]
+
+
+SUMMARY_HEADER = [
+    "success [95 % CI]",
+    "median error (mm)",
+    "p90 error (mm)",
+    "peak torque mean / max (N m)",
+    "saturated episodes (steps)",
+]
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A GitHub markdown table."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
