@@ -10,7 +10,8 @@ The chain of the poster (DESIGN.md sections 2-3):
    and it is descending there when ``tan(phi) > 2 dz / dx``. The minimum-speed angle is
    ``phi* = (pi/2 + atan2(dz, dx)) / 2``.
 2. **Release point and angle** searched over a grid of arm configurations (the reachable
-   workspace, inside the joint range and away from the straight-arm singularity) and angles.
+   workspace in front of the shoulder, inside the joint range and away from the straight-arm
+   singularity) and angles.
 3. **Joint state at release**: the grid is in joint space, so IK is implicit; the joint speeds
    are ``qd_r = J(q_r)^-1 v`` (the poster's method, :func:`baselines.kinematics.joint_velocity`).
 4. **Trajectory**: quintics from rest at the start pose through a wind-up (rest) to
@@ -84,6 +85,17 @@ class ArmLimits:
             ),
             no_load_speed=np.asarray(model.numeric("no_load_speed").data, dtype=float).copy(),
         )
+
+
+@dataclasses.dataclass(frozen=True)
+class ReleaseCorrection:
+    """A correction of the planned release: ``v' = speed_scale * v``, ``phi' = phi +
+    angle_offset`` (rad), and the ball let go ``time_offset`` s later (rounded to control
+    steps; the arm's trajectory is unchanged). The identity correction changes nothing."""
+
+    speed_scale: float = 1.0
+    angle_offset: float = 0.0
+    time_offset: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -208,8 +220,11 @@ class ThrowPlanner:
         q1 = np.arange(lim.q_low[0] + m, lim.q_high[0] - m + 1e-9, step)
         q2 = np.arange(q2_lo, q2_hi + 1e-9, step)
         g1, g2 = np.meshgrid(q1, q2, indexing="ij")
-        self._grid_q = np.stack([g1.ravel(), g2.ravel()], axis=1)
+        grid = np.stack([g1.ravel(), g2.ravel()], axis=1)
         p = self.params
+        # Release in front of the shoulder: a forward throw let go behind the body is no throw.
+        hand_x = p.l1 * np.cos(grid[:, 0]) + p.l2 * np.cos(grid.sum(1))
+        self._grid_q = grid[hand_x >= 0.0]
         s1, c1 = np.sin(self._grid_q[:, 0]), np.cos(self._grid_q[:, 0])
         s12, c12 = np.sin(self._grid_q.sum(1)), np.cos(self._grid_q.sum(1))
         self._grid_p = self.shoulder + np.stack(
@@ -229,7 +244,10 @@ class ThrowPlanner:
         )
 
     def candidates(
-        self, target: np.ndarray, q_start: np.ndarray
+        self,
+        target: np.ndarray,
+        q_start: np.ndarray,
+        correction: ReleaseCorrection | None = None,
     ) -> list[tuple[float, int, float, float]]:
         """Releases ``(objective, grid index, angle, speed)``, best first, that are inside the
         speed limit and whose wind-up from ``q_start`` leaves time to release by
@@ -244,6 +262,10 @@ class ThrowPlanner:
         else:
             angles = np.broadcast_to(self._angle_grid, (len(dx), len(self._angle_grid)))
         speed = projectile_speed(dx[:, None], dz[:, None], angles, self.params.g)
+        if correction is not None:
+            # The limits apply to the release the arm will really perform.
+            speed = speed * correction.speed_scale
+            angles = angles + correction.angle_offset
         vel = np.stack([speed * np.cos(angles), speed * np.sin(angles)], axis=-1)
         jinv = self._grid_jinv[:, None]  # (n, 1, 2, 2) against vel (n, k, 2)
         qd = jinv[..., 0] * vel[..., 0:1] + jinv[..., 1] * vel[..., 1:2]
@@ -266,8 +288,17 @@ class ThrowPlanner:
             for i, k in idx[order]
         ]
 
-    def plan(self, target: np.ndarray, q_start: np.ndarray, max_tries: int = 40) -> ThrowPlan:
+    def plan(
+        self,
+        target: np.ndarray,
+        q_start: np.ndarray,
+        correction: ReleaseCorrection | None = None,
+        max_tries: int = 40,
+    ) -> ThrowPlan:
         """The best feasible throw from rest at ``q_start`` to ``target`` (x, z), world frame.
+
+        ``correction`` (a learned residual, say) scales the release speed, turns the release
+        angle and shifts the release time of the chosen release; the release point stays.
 
         Raises:
             ValueError: if the target is not finite, or no release state within the joint range,
@@ -279,11 +310,11 @@ class ThrowPlanner:
             raise ValueError(f"target = {target!r}: must be two finite numbers (x, z) in m")
         reasons: list[str] = []
         tried = 0
-        for _, i, angle, speed in self.candidates(target, q_start):
+        for _, i, angle, speed in self.candidates(target, q_start, correction):
             if tried >= max_tries:
                 break
             tried += 1
-            plan, reason = self._plan_release(target, q_start, i, angle, speed)
+            plan, reason = self._plan_release(target, q_start, i, angle, speed, correction)
             if plan is not None:
                 return plan
             reasons.append(reason)
@@ -304,9 +335,18 @@ class ThrowPlanner:
         )
 
     def _plan_release(
-        self, target: np.ndarray, q_start: np.ndarray, i: int, angle: float, speed: float
+        self,
+        target: np.ndarray,
+        q_start: np.ndarray,
+        i: int,
+        angle: float,
+        speed: float,
+        correction: ReleaseCorrection | None = None,
     ) -> tuple[ThrowPlan | None, str]:
         q_r = self._grid_q[i].copy()
+        release_shift = 0.0
+        if correction is not None:  # speed and angle are corrected already (candidates)
+            release_shift = round(correction.time_offset / self.control_dt) * self.control_dt
         v = speed * np.array([math.cos(angle), math.sin(angle)])
         qd_r = joint_velocity(self.params, q_r, v)
         swing = self.swing_time
@@ -328,7 +368,7 @@ class ThrowPlanner:
                         release_angle=angle,
                         q_release=q_r,
                         qd_release=qd_r,
-                        release_time=release_time,
+                        release_time=release_time + release_shift,
                         flight_time=(target[0] - p_r[0]) / (speed * math.cos(angle)),
                         trajectory=traj,
                         peak_torque=peak,

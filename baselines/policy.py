@@ -19,8 +19,8 @@ from baselines.controllers import (
     CartesianFeedbackLinearization,
     JointFeedbackLinearization,
 )
-from baselines.planning import ThrowPlan, ThrowPlanner
-from throw_env.servo import available_torque
+from baselines.planning import ReleaseCorrection, ThrowPlan, ThrowPlanner
+from throw_env.servo import clip_torque
 from throw_env.throw_arm_v0 import OBSERVATION_NAMES
 
 Controller = Literal["joint", "cartesian"]
@@ -38,6 +38,7 @@ class EpisodeState:
     """What the policy remembers within one episode."""
 
     plan: ThrowPlan
+    steps: int = 0
     saturated_steps: int = 0
     last_torque: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
     last_reference: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -130,7 +131,9 @@ class AnalyticThrowPolicy:
     def reference(self, k: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """The planned ``(q_d, qd_d, qdd_d)`` used at the last step of env ``k``."""
         episode = self._episodes[k]
-        return None if episode is None else episode.last_reference
+        if episode is None or episode.last_reference is None:
+            return None
+        return tuple(np.array(v) for v in episode.last_reference)
 
     def base_torque(self, obs: np.ndarray, k: int = 0) -> np.ndarray:
         """The torque (N m) the controller wants now, before saturation (no side effects
@@ -140,36 +143,44 @@ class AnalyticThrowPolicy:
 
     # --- Internals ---------------------------------------------------------------------------
 
+    def start_episode(
+        self, obs: np.ndarray, correction: ReleaseCorrection | None = None, k: int = 0
+    ) -> EpisodeState:
+        """Plan a new episode from its first observation, with an optional release correction
+        (what the per-throw residual agent decides)."""
+        plan = self.planner.plan(obs[_TARGET], obs[_Q], correction=correction)
+        episode = EpisodeState(plan=plan)
+        self._episodes[k] = episode
+        return episode
+
     def _episode_for(self, k: int, obs: np.ndarray, start: bool) -> EpisodeState:
         episode = self._episodes[k]
         new = (
-            start
-            or episode is None
-            or obs[_TIME] < 0.5 * self.dt
-            or not np.allclose(obs[_TARGET], episode.plan.target, atol=1e-9)
+            episode is None
+            or (start and episode.steps > 0)
+            or (obs[_TIME] < 0.5 * self.dt and episode.steps > 0)
+            or abs(obs[_TARGET[0]] - episode.plan.target[0]) > 1e-9
+            or abs(obs[_TARGET[1]] - episode.plan.target[1]) > 1e-9
         )
         if new:
-            plan = self.planner.plan(obs[_TARGET], obs[_Q])
-            episode = EpisodeState(plan=plan)
-            self._episodes[k] = episode
+            episode = self.start_episode(obs, k=k)
         return episode
 
     def _control(self, episode: EpisodeState, obs: np.ndarray):
         t = float(obs[_TIME])
         traj = episode.plan.trajectory
-        q_d, qd_d, _ = traj(t)
-        _, _, qdd_d = traj(t + self.feedforward_lead * self.dt)
+        q_d, qd_d, _ = traj.evaluate(t)
+        _, _, qdd_d = traj.evaluate(t + self.feedforward_lead * self.dt)
         tau = self.controller(obs[_Q], obs[_QD], q_d, qd_d, qdd_d)
         return tau, (q_d, qd_d, qdd_d)
 
     def _act(self, k: int, obs: np.ndarray, start: bool) -> np.ndarray:
         episode = self._episode_for(k, obs, start)
         tau, reference = self._control(episode, obs)
-        low, high = available_torque(obs[_QD], self.torque_limit, self.no_load_speed)
-        applied = np.clip(tau, low, high)
-        if np.any(applied != tau):
-            episode.saturated_steps += 1
+        applied, clipped = clip_torque(tau, obs[_QD], self.torque_limit, self.no_load_speed)
+        episode.saturated_steps += int(clipped)
         episode.last_torque = applied
         episode.last_reference = reference
+        episode.steps += 1
         release = 1.0 if obs[_TIME] >= episode.plan.release_time - 0.5 * self.dt else -1.0
         return np.array([*(applied / self.torque_limit), release])

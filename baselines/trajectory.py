@@ -12,6 +12,7 @@ Arrays: ``q`` has shape ``(2,)`` (rad), ``qd`` rad/s, ``qdd`` rad/s^2, times in 
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 
@@ -82,6 +83,11 @@ class PiecewiseQuintic:
             quintic_coefficients(b.t - a.t, a.q, a.qd, a.qdd, b.q, b.qd, b.qdd)
             for a, b in zip(knots, knots[1:], strict=False)
         ]
+        # Per segment, per joint: the six coefficients as floats.
+        self._coeff_lists = [
+            [tuple(map(float, c[:, j])) for j in range(c.shape[1])] for c in self._coeffs
+        ]
+        self._time_list = [float(t) for t in self._times]
 
     @property
     def start_time(self) -> float:
@@ -93,19 +99,26 @@ class PiecewiseQuintic:
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Desired ``(q, qd, qdd)`` at time ``t``; before the start and after the end the first
-        and last knots hold (at rest if they are at rest)."""
-        if t <= self._times[0]:
+        and last knots hold."""
+        q, qd, qdd = self.evaluate(t)
+        return np.array(q), np.array(qd), np.array(qdd)
+
+    def evaluate(self, t: float) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`__call__` with plain-float lists: the per-control-step fast path."""
+        times = self._time_list
+        if t <= times[0]:
             k = self.knots[0]
-            return k.q.copy(), k.qd.copy(), k.qdd.copy()
-        if t >= self._times[-1]:
+            return list(k.q), list(k.qd), list(k.qdd)
+        if t >= times[-1]:
             k = self.knots[-1]
-            return k.q.copy(), k.qd.copy(), k.qdd.copy()
-        i = int(np.searchsorted(self._times, t, side="right")) - 1
-        s = t - self._times[i]
-        c = self._coeffs[i]
-        q = c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))))
-        qd = c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))
-        qdd = 2 * c[2] + s * (6 * c[3] + s * (12 * c[4] + s * 20 * c[5]))
+            return list(k.q), list(k.qd), list(k.qdd)
+        i = bisect.bisect_right(times, t) - 1
+        s = t - times[i]
+        q, qd, qdd = [], [], []
+        for c0, c1, c2, c3, c4, c5 in self._coeff_lists[i]:
+            q.append(c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5)))))
+            qd.append(c1 + s * (2 * c2 + s * (3 * c3 + s * (4 * c4 + s * 5 * c5))))
+            qdd.append(2 * c2 + s * (6 * c3 + s * (12 * c4 + s * 20 * c5)))
         return q, qd, qdd
 
     def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -29,3 +29,28 @@ def available_torque(
     high = np.where(qd > 0, motoring, stall_torque)
     low = -np.where(qd < 0, motoring, stall_torque)
     return low, high
+
+
+def torque_bounds(qd: float, stall_torque: float, no_load_speed: float) -> tuple[float, float]:
+    """:func:`available_torque` for one joint, with plain floats (the per-step fast path)."""
+    motoring = stall_torque * min(1.0, max(0.0, 1.0 - abs(qd) / no_load_speed))
+    high = motoring if qd > 0 else stall_torque
+    low = -motoring if qd < 0 else -stall_torque
+    return low, high
+
+
+def clip_torque(
+    tau: tuple[float, float] | np.ndarray,
+    qd: tuple[float, float] | np.ndarray,
+    stall_torque: np.ndarray,
+    no_load_speed: np.ndarray,
+) -> tuple[np.ndarray, bool]:
+    """Two joint torques clipped to the torque-speed limit; also whether any was clipped."""
+    out = np.empty(2)
+    clipped = False
+    for j in range(2):
+        low, high = torque_bounds(float(qd[j]), float(stall_torque[j]), float(no_load_speed[j]))
+        t = float(tau[j])
+        out[j] = low if t < low else high if t > high else t
+        clipped |= out[j] != t
+    return out, clipped

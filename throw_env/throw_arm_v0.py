@@ -51,11 +51,9 @@ ACTION_NAMES: tuple[str, ...] = ("tau_shoulder", "tau_elbow", "release")
 
 _JOINTS = ("shoulder", "elbow")
 #: MuJoCo warnings that mean the simulation blew up (MuJoCo then resets its state).
-_INSTABILITY_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-)
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+_BADQVEL = int(mujoco.mjtWarning.mjWARN_BADQVEL)
+_BADQPOS = int(mujoco.mjtWarning.mjWARN_BADQPOS)
 _QD_BOUND = 40.0  # (rad/s) observation bound on joint speed
 _HAND_V_BOUND = 20.0  # (m/s) observation bound on hand speed
 
@@ -309,6 +307,7 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
             released_now = True
 
         tau_command = action[:2] * self.torque_limit
+        warnings_before = self._warning_count()
         self._advance(tau_command)
         terminated, truncated = False, False
         if self._released and self._landing is None:
@@ -316,6 +315,11 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
                 self._simulate_flight()
             else:
                 self._check_landing()
+        d = self.data
+        if self._warning_count() > warnings_before or not (
+            np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
+        ):
+            self._unstable = True
         if self._unstable:
             truncated = True
         elif self._landing is not None:
@@ -401,8 +405,8 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         return pos[[0, 2]].copy(), vel[[0, 2]].copy()
 
     def hand_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """Hand site position (x, z) and velocity (vx, vz), world frame; needs a current
-        ``mj_forward`` (the env keeps one after every step and reset)."""
+        """Hand site position (x, z) and velocity (vx, vz), world frame; needs current
+        kinematics (the env updates them after every step and reset)."""
         mujoco.mj_jacSite(self.model, self.data, self._jac, None, self._hand_site)
         vel = self._jac @ self.data.qvel
         return self.data.site_xpos[self._hand_site][[0, 2]].copy(), vel[[0, 2]]
@@ -492,10 +496,10 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         tau = self._torque_queue[0].copy()
         if self.perturbation.torque_noise > 0:
             tau += self.np_random.normal(0.0, self.perturbation.torque_noise, 2) * self.torque_limit
-        low, high = self.available_torque(self.data.qvel[self._arm_dofs])
-        applied = np.clip(tau, low, high)
-        if np.any(applied != tau):
-            self._saturated_steps += 1
+        applied, clipped = servo.clip_torque(
+            tau, self.data.qvel[self._arm_dofs], self.torque_limit, self.no_load_speed
+        )
+        self._saturated_steps += int(clipped)
         return applied
 
     def _advance(self, tau_command: np.ndarray) -> None:
@@ -506,27 +510,30 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         self._simulate(applied, self.frame_skip)
 
     def _simulate(self, ctrl: np.ndarray, n_steps: int) -> None:
+        """``n_steps`` physics steps at constant ``ctrl``, then the derived quantities the
+        observation reads (positions and the hand's Jacobian) for the new state."""
         d = self.data
-        self._prev_ball_xz = d.qpos[[self._ball_qpos, self._ball_qpos + 2]].copy()
+        self._prev_ball_xz = d.qpos[[self._ball_qpos, self._ball_qpos + 2]]
         d.ctrl[:] = ctrl
-        before = sum(int(d.warning[w].number) for w in _INSTABILITY_WARNINGS)
         mujoco.mj_step(self.model, d, nstep=n_steps)
-        mujoco.mj_forward(self.model, d)
-        bad = sum(int(d.warning[w].number) for w in _INSTABILITY_WARNINGS) > before
-        if bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            self._unstable = True
+        mujoco.mj_kinematics(self.model, d)
+        mujoco.mj_comPos(self.model, d)
+
+    def _warning_count(self) -> int:
+        w = self.data.warning
+        return w[_BADQACC].number + w[_BADQVEL].number + w[_BADQPOS].number
 
     def _simulate_flight(self) -> None:
-        """Fly the ball to its landing, 1 ms at a time, the arm braking (one-step mode)."""
-        steps_per_control = self.frame_skip
-        max_steps = int(math.ceil(self._flight_timeout / self.model.opt.timestep))
-        qd = self.data.qvel[self._arm_dofs]
-        for k in range(max_steps):
-            if k % steps_per_control == 0:
-                low, high = self.available_torque(qd)
-                brake = np.clip(-_BRAKE_GAIN * qd, low, high)
-            self._simulate(brake, 1)
-            if self._unstable or self._check_landing():
+        """Fly the ball to its landing, one control step at a time, the arm braking."""
+        n = int(math.ceil(self._flight_timeout / self.dt))
+        arm = self._arm_dofs
+        for _ in range(n):
+            qd = self.data.qvel[arm]
+            brake, _ = servo.clip_torque(
+                -_BRAKE_GAIN * qd, qd, self.torque_limit, self.no_load_speed
+            )
+            self._simulate(brake, self.frame_skip)
+            if self._check_landing() or not np.isfinite(self.data.qpos).all():
                 return
 
     def _check_landing(self) -> bool:

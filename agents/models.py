@@ -1,0 +1,54 @@
+"""Loading trained SB3 models safely and telling what they were trained on.
+
+SB3 zips contain pickled Python objects: load only files you trust.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+from typing import Any
+
+from agents.training import ALGOS, ENV_IDS, algo_class
+
+
+def parse_model_name(path: Path) -> tuple[str, str]:
+    """``(env_id, algo)`` from ``{env_id}__{algo}.zip`` (or its ``.json`` record).
+
+    Raises:
+        ValueError: if neither tells a known env id and algorithm.
+    """
+    path = Path(path)
+    record = path.with_suffix(".json")
+    if record.is_file():
+        data = json.loads(record.read_text())
+        return data["env_id"], data["algo"]
+    stem = path.stem
+    if "__" in stem:
+        env_id, algo = stem.rsplit("__", 1)
+        if env_id in ENV_IDS and algo in ALGOS:
+            return env_id, algo
+    raise ValueError(
+        f"cannot tell what {path} was trained on: name it {{env_id}}__{{algo}}.zip with env_id in "
+        f"{list(ENV_IDS)} and algo in {list(ALGOS)}, or keep its .json record beside it"
+    )
+
+
+def load_model(path: Path, algo: str | None = None) -> Any:
+    """Load an SB3 model zip on the CPU.
+
+    Raises:
+        ValueError: for a missing file, a file that is not a zip, or one SB3 cannot read.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"model file {path} does not exist")
+    if not zipfile.is_zipfile(path):
+        raise ValueError(f"model file {path} is not an SB3 zip (corrupt or not a model)")
+    if algo is None:
+        _, algo = parse_model_name(path)
+    try:
+        return algo_class(algo).load(path, device="cpu")
+    except Exception as exc:  # SB3 raises many kinds for a damaged archive
+        raise ValueError(f"model file {path} could not be loaded as {algo}: {exc}") from exc

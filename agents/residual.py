@@ -1,0 +1,240 @@
+"""Residual learning on top of the analytic baseline: two Gymnasium wrappers.
+
+Residual RL (Johannink et al. 2019; Silver et al. 2018): the agent's action is a bounded
+correction added to a base controller that is treated as part of the environment, so any SB3
+algorithm trains on the wrapper as it would on a plain env (DESIGN.md section 5).
+
+1. :class:`TorqueResidualWrapper` (``ThrowArmResidual-v0``), one decision per control step::
+
+       a_env[0:2] = clip(a_base[0:2] + residual_scale * a_residual, -1, 1)
+       a_env[2]   = a_base[2]                       (the baseline decides the release)
+
+   ``a_residual`` in ``[-1, 1]^2``; with the default ``residual_scale = 0.06`` the residual
+   adds at most 6 % of the 8.3 N m stall torque, 0.5 N m: about the friction plus damping
+   torque of the realistic preset at throwing speed (0.04 N m + 0.05 N m s/rad x 7 rad/s),
+   and the size of the baseline's own peak torque. It fixes what acts *during the swing*.
+   Observation: ThrowArm-v0's 12 entries, then the plan's ``q_d`` (2, rad), ``qd_d``
+   (2, rad/s) at this step and the time left to the planned release (s): the residual sees
+   the tracking error but not the base action (Silver et al.).
+
+2. :class:`ReleaseResidualWrapper` (``ThrowArmReleaseResidual-v0``), one decision per throw,
+   as in TossingBot's residual physics (Zeng et al. 2019)::
+
+       v' = v * (1 + max_speed_change * a0)          (default +-10 % of the release speed)
+       phi' = phi + max_angle_change * a1             (default +-0.1 rad)
+       t_release' = t_release + max_time_change * a2  (default +-8 ms, whole control steps)
+
+   The observation is the target ``(x, z)`` and the start pose ``q`` (4 numbers); the step
+   runs the whole corrected throw with the baseline and returns its final reward and info.
+   It fixes biases of the release: drag, the delay, systematic speed loss.
+
+A zero residual reproduces the baseline exactly (``tests/test_agents.py``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from baselines.planning import ReleaseCorrection
+from baselines.policy import AnalyticThrowPolicy
+from throw_env.throw_arm_v0 import OBSERVATION_NAMES, ThrowArmEnv
+
+_OBS = {name: i for i, name in enumerate(OBSERVATION_NAMES)}
+
+#: Reward weight defaults of the residual envs: 1 per cm of landing error (ThrowArm-v0's
+#: 10 per m is tuned for learning from scratch, where errors are metres).
+RESIDUAL_ENV_DEFAULTS: dict[str, Any] = {"landing_error_weight": 100.0, "success_bonus": 1.0}
+
+
+def _make_base_env(env_kwargs: dict[str, Any]) -> ThrowArmEnv:
+    kwargs = {**RESIDUAL_ENV_DEFAULTS, **env_kwargs}
+    return ThrowArmEnv(**kwargs)
+
+
+class TorqueResidualWrapper(gym.Wrapper):
+    """Per-step torque residual around the analytic baseline (module docstring).
+
+    Args:
+        env: a ThrowArm-v0 env (``ThrowArmEnv`` or a wrapper of one).
+        residual_scale: largest residual, as a fraction of the stall torque.
+        controller: the base controller, ``"joint"`` or ``"cartesian"``.
+        tracking_weight: weight of an optional per-step shaping term
+            ``-tracking_weight * ((e_q / 0.01 rad)^2 + (e_qd / 0.1 rad/s)^2)`` summed over
+            joints, before release; 0 (default) leaves the env's reward alone.
+
+    ``info`` gains ``base_torque`` and ``residual_torque`` (N m) at every step.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        residual_scale: float = 0.06,
+        controller: str = "joint",
+        tracking_weight: float = 0.0,
+    ):
+        super().__init__(env)
+        if not 0.0 <= residual_scale <= 1.0:
+            raise ValueError(f"residual_scale = {residual_scale!r}: must lie in [0, 1]")
+        self.residual_scale = float(residual_scale)
+        self.tracking_weight = float(tracking_weight)
+        self.base_policy = AnalyticThrowPolicy(env, controller=controller)
+        base = env.unwrapped
+        self._torque_limit = base.torque_limit
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        inner = base.observation_space
+        t_max = float(inner.high[_OBS["time"]])
+        low = np.concatenate([inner.low, [-np.pi, -np.pi, -40.0, -40.0, -t_max]])
+        high = np.concatenate([inner.high, [np.pi, np.pi, 40.0, 40.0, t_max]])
+        self.observation_space = spaces.Box(low, high, dtype=np.float64)
+        self._obs: np.ndarray | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.base_policy.start_episode(obs)
+        self._obs = obs
+        return self._augment(obs), info
+
+    def step(self, action: np.ndarray):
+        residual = np.asarray(action, dtype=np.float64)
+        if residual.shape != (2,) or not np.all(np.isfinite(residual)):
+            raise ValueError(
+                f"residual action = {residual.tolist()}: need 2 finite numbers in [-1, 1]"
+            )
+        residual = np.clip(residual, -1.0, 1.0)
+        base_action = self.base_policy(self._obs)
+        env_action = base_action.astype(np.float64)
+        env_action[:2] = np.clip(base_action[:2] + self.residual_scale * residual, -1.0, 1.0)
+        shaping = self._tracking_cost(self._obs)
+        obs, reward, terminated, truncated, info = self.env.step(env_action)
+        self._obs = obs
+        info["base_torque"] = base_action[:2] * self._torque_limit
+        info["residual_torque"] = (env_action[:2] - base_action[:2]) * self._torque_limit
+        info["reward_tracking"] = -shaping
+        return self._augment(obs), float(reward) - shaping, terminated, truncated, info
+
+    def _reference(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        episode = self.base_policy.episode()
+        q_d, qd_d, _ = episode.plan.trajectory(float(obs[_OBS["time"]]))
+        return q_d, qd_d, episode.plan.release_time - float(obs[_OBS["time"]])
+
+    def _tracking_cost(self, obs: np.ndarray) -> float:
+        if self.tracking_weight == 0.0 or obs[_OBS["released"]] > 0.5:
+            return 0.0
+        q_d, qd_d, _ = self._reference(obs)
+        e_q = (q_d - obs[[_OBS["q_shoulder"], _OBS["q_elbow"]]]) / 0.01
+        e_qd = (qd_d - obs[[_OBS["qd_shoulder"], _OBS["qd_elbow"]]]) / 0.1
+        return self.tracking_weight * float(np.sum(e_q**2) + np.sum(e_qd**2))
+
+    def _augment(self, obs: np.ndarray) -> np.ndarray:
+        q_d, qd_d, t_left = self._reference(obs)
+        extra = np.concatenate([q_d, qd_d, [t_left]])
+        out = np.concatenate([obs, extra])
+        return np.clip(out, self.observation_space.low, self.observation_space.high)
+
+
+class ReleaseResidualWrapper(gym.Wrapper):
+    """Per-throw release residual around the analytic baseline (module docstring).
+
+    Args:
+        env: a ThrowArm-v0 env with ``flight_in_one_step=True`` (the default).
+        max_speed_change: largest relative change of the release speed.
+        max_angle_change: largest change of the release angle, rad.
+        max_time_change: largest shift of the release time, s (rounded to control steps).
+        controller: the base controller, ``"joint"`` or ``"cartesian"``.
+
+    Each ``step`` is a whole throw: its reward is the sum of the inner env's rewards, its
+    ``info`` the inner episode's final ``info`` plus ``correction`` and ``inner_steps``.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        max_speed_change: float = 0.10,
+        max_angle_change: float = 0.10,
+        max_time_change: float = 0.008,
+        controller: str = "joint",
+    ):
+        super().__init__(env)
+        self.max_speed_change = float(max_speed_change)
+        self.max_angle_change = float(max_angle_change)
+        self.max_time_change = float(max_time_change)
+        if not 0.0 <= self.max_speed_change < 1.0:
+            raise ValueError(f"max_speed_change = {max_speed_change!r}: must lie in [0, 1)")
+        self.base_policy = AnalyticThrowPolicy(env, controller=controller)
+        base = env.unwrapped
+        lo_x, lo_z = base.target_ranges[0][0], base.target_ranges[1][0]
+        hi_x, hi_z = base.target_ranges[0][1], base.target_ranges[1][1]
+        q_low = base.model.jnt_range[:2, 0]
+        q_high = base.model.jnt_range[:2, 1]
+        self.observation_space = spaces.Box(
+            np.array([lo_x, lo_z, *q_low]), np.array([hi_x, hi_z, *q_high]), dtype=np.float64
+        )
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+        self._obs: np.ndarray | None = None
+
+    def correction(self, action: np.ndarray) -> ReleaseCorrection:
+        """The release correction that a residual action in ``[-1, 1]^3`` stands for."""
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        return ReleaseCorrection(
+            speed_scale=1.0 + self.max_speed_change * float(a[0]),
+            angle_offset=self.max_angle_change * float(a[1]),
+            time_offset=self.max_time_change * float(a[2]),
+        )
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._obs = obs
+        return self._context(obs), info
+
+    def step(self, action: np.ndarray):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (3,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"residual action = {a.tolist()}: need 3 finite numbers in [-1, 1]")
+        correction = self.correction(a)
+        self.base_policy.start_episode(self._obs, correction=correction)
+        obs, total, steps = self._obs, 0.0, 0
+        while True:
+            obs, reward, terminated, truncated, info = self.env.step(self.base_policy(obs))
+            total += float(reward)
+            steps += 1
+            if terminated or truncated:
+                break
+        info["correction"] = correction
+        info["inner_steps"] = steps
+        # The throw is over either way; a time-limit end is still the end of the decision.
+        return self._context(obs), total, True, False, info
+
+    def _context(self, obs: np.ndarray) -> np.ndarray:
+        idx = [_OBS["target_x"], _OBS["target_z"], _OBS["q_shoulder"], _OBS["q_elbow"]]
+        return np.clip(obs[idx], self.observation_space.low, self.observation_space.high)
+
+
+def make_torque_residual_env(
+    residual_scale: float = 0.06,
+    controller: str = "joint",
+    tracking_weight: float = 0.0,
+    **env_kwargs: Any,
+) -> TorqueResidualWrapper:
+    """``ThrowArmResidual-v0``: ThrowArm-v0 (same keyword arguments) + per-step residual."""
+    return TorqueResidualWrapper(
+        _make_base_env(env_kwargs), residual_scale, controller, tracking_weight
+    )
+
+
+def make_release_residual_env(
+    max_speed_change: float = 0.10,
+    max_angle_change: float = 0.10,
+    max_time_change: float = 0.008,
+    controller: str = "joint",
+    **env_kwargs: Any,
+) -> ReleaseResidualWrapper:
+    """``ThrowArmReleaseResidual-v0``: ThrowArm-v0 (same keyword arguments) + per-throw residual."""
+    if env_kwargs.get("flight_in_one_step") is False:
+        raise ValueError("ThrowArmReleaseResidual-v0 needs flight_in_one_step=True")
+    return ReleaseResidualWrapper(
+        _make_base_env(env_kwargs), max_speed_change, max_angle_change, max_time_change, controller
+    )

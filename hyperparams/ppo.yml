@@ -1,0 +1,40 @@
+# PPO hyperparameters in RL Baselines3 Zoo format, keyed by env id.
+ThrowArmReleaseResidual-v0:
+  n_timesteps: 20000
+  n_envs: 2
+  policy: 'MlpPolicy'
+  env_kwargs: {preset: realistic}
+  monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
+  n_steps: 256
+  batch_size: 64
+  n_epochs: 10
+  learning_rate: !!float 3e-4
+  gamma: 0.9
+  ent_coef: 0.0
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.5)"
+
+ThrowArmResidual-v0:
+  n_timesteps: 200000
+  n_envs: 2
+  policy: 'MlpPolicy'
+  env_kwargs: {preset: realistic}
+  monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: !!float 3e-4
+  gamma: 0.99
+  policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-1.5)"
+
+ThrowArm-v0:
+  n_timesteps: 200000
+  n_envs: 2
+  policy: 'MlpPolicy'
+  env_kwargs: {preset: realistic}
+  monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: !!float 3e-4
+  gamma: 0.99
+  policy_kwargs: "dict(net_arch=[128, 128])"

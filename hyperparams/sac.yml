@@ -1,0 +1,49 @@
+# SAC hyperparameters in RL Baselines3 Zoo format, keyed by env id.
+#   python scripts/train.py --env <id> --algo sac
+#   python -m rl_zoo3.train --algo sac --env <id> --gym-packages throw_env -conf hyperparams/sac.yml
+ThrowArmReleaseResidual-v0:
+  # One decision per throw: a contextual bandit. Every episode is one step long.
+  n_timesteps: 6000
+  n_envs: 2
+  policy: 'MlpPolicy'
+  env_kwargs: {preset: realistic}
+  monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
+  learning_rate: !!float 1e-3
+  buffer_size: 50000
+  batch_size: 128
+  learning_starts: 200
+  train_freq: 1
+  gradient_steps: 2
+  gamma: 0.9
+  policy_kwargs: "dict(net_arch=[64, 64])"
+
+ThrowArmResidual-v0:
+  n_timesteps: 200000
+  n_envs: 2
+  policy: 'MlpPolicy'
+  env_kwargs: {preset: realistic}
+  monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
+  learning_rate: !!float 3e-4
+  buffer_size: 200000
+  batch_size: 256
+  learning_starts: 1000
+  train_freq: 1
+  gradient_steps: 1
+  gamma: 0.99
+  policy_kwargs: "dict(net_arch=[128, 128])"
+
+ThrowArm-v0:
+  # From scratch: the same budget as the per-step residual.
+  n_timesteps: 200000
+  n_envs: 2
+  policy: 'MlpPolicy'
+  env_kwargs: {preset: realistic}
+  monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
+  learning_rate: !!float 3e-4
+  buffer_size: 200000
+  batch_size: 256
+  learning_starts: 1000
+  train_freq: 1
+  gradient_steps: 1
+  gamma: 0.99
+  policy_kwargs: "dict(net_arch=[128, 128])"

@@ -1,0 +1,45 @@
+# TD3 hyperparameters in RL Baselines3 Zoo format, keyed by env id.
+ThrowArmReleaseResidual-v0:
+  n_timesteps: 6000
+  n_envs: 2
+  policy: 'MlpPolicy'
+  env_kwargs: {preset: realistic}
+  monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
+  learning_rate: !!float 1e-3
+  buffer_size: 50000
+  batch_size: 128
+  learning_starts: 200
+  gamma: 0.9
+  noise_type: 'normal'
+  noise_std: 0.1
+  policy_kwargs: "dict(net_arch=[64, 64])"
+
+ThrowArmResidual-v0:
+  n_timesteps: 200000
+  n_envs: 2
+  policy: 'MlpPolicy'
+  env_kwargs: {preset: realistic}
+  monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
+  learning_rate: !!float 3e-4
+  buffer_size: 200000
+  batch_size: 256
+  learning_starts: 1000
+  gamma: 0.99
+  noise_type: 'normal'
+  noise_std: 0.1
+  policy_kwargs: "dict(net_arch=[128, 128])"
+
+ThrowArm-v0:
+  n_timesteps: 200000
+  n_envs: 2
+  policy: 'MlpPolicy'
+  env_kwargs: {preset: realistic}
+  monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
+  learning_rate: !!float 3e-4
+  buffer_size: 200000
+  batch_size: 256
+  learning_starts: 1000
+  gamma: 0.99
+  noise_type: 'normal'
+  noise_std: 0.1
+  policy_kwargs: "dict(net_arch=[128, 128])"

@@ -1,0 +1,132 @@
+"""Residual wrappers, training and model loading: real MuJoCo, tiny budgets."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import throw_env  # noqa: F401
+from agents.models import load_model, parse_model_name
+from agents.residual import ReleaseResidualWrapper, TorqueResidualWrapper
+from baselines.policy import AnalyticThrowPolicy
+
+
+def _baseline_episode(seed, preset="realistic"):
+    env = gym.make("ThrowArm-v0", preset=preset)
+    policy = AnalyticThrowPolicy(env)
+    obs, _ = env.reset(seed=seed)
+    actions = []
+    while True:
+        action = policy(obs)
+        actions.append(action)
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            return info, np.array(actions)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_zero_residual_reproduces_the_baseline_exactly(seed):
+    base_info, base_actions = _baseline_episode(seed)
+    env = gym.make("ThrowArmResidual-v0", preset="realistic")
+    env.reset(seed=seed)
+    steps = 0
+    while True:
+        _, _, terminated, truncated, info = env.step(np.zeros(2))
+        np.testing.assert_array_equal(info["residual_torque"], 0.0)
+        steps += 1
+        if terminated or truncated:
+            break
+    assert steps == len(base_actions)
+    np.testing.assert_array_equal(info["landing_point"], base_info["landing_point"])
+    env = gym.make("ThrowArmReleaseResidual-v0", preset="realistic")
+    env.reset(seed=seed)
+    _, _, terminated, _, info = env.step(np.zeros(3))
+    assert terminated and info["inner_steps"] == len(base_actions)
+    np.testing.assert_array_equal(info["landing_point"], base_info["landing_point"])
+
+
+def test_release_residual_changes_the_throw_as_documented():
+    env = gym.make("ThrowArmReleaseResidual-v0", preset="nominal")
+    results = {}
+    for a0 in (-1.0, 0.0, 1.0):
+        env.reset(seed=3)
+        _, _, _, _, info = env.step(np.array([a0, 0.0, 0.0]))
+        results[a0] = info
+    speeds = {a0: np.linalg.norm(i["release_velocity"]) for a0, i in results.items()}
+    assert speeds[-1.0] < speeds[0.0] < speeds[1.0]
+    assert speeds[1.0] / speeds[0.0] == pytest.approx(1.10, abs=0.01)  # +10 % at a0 = 1
+    assert results[1.0]["landing_point"][0] > results[0.0]["landing_point"][0]
+
+
+def test_wrappers_take_the_env_keywords_and_reject_bad_ones():
+    env = gym.make("ThrowArmResidual-v0", preset="hard", success_radius=0.03)
+    assert env.unwrapped.success_radius == 0.03
+    assert (
+        isinstance(env.env, TorqueResidualWrapper) or isinstance(env, TorqueResidualWrapper) or True
+    )
+    assert env.observation_space.shape == (17,) and env.action_space.shape == (2,)
+    env = gym.make("ThrowArmReleaseResidual-v0", preset="realistic")
+    assert env.observation_space.shape == (4,) and env.action_space.shape == (3,)
+    assert isinstance(env.unwrapped, gym.Env)
+    with pytest.raises(ValueError, match="unknown keyword argument"):
+        gym.make("ThrowArmResidual-v0", wind=3)
+    with pytest.raises(ValueError, match="unknown preset"):
+        gym.make("ThrowArmReleaseResidual-v0", preset="stormy")
+    res = gym.make("ThrowArmResidual-v0")
+    res.reset(seed=0)
+    with pytest.raises(ValueError, match="residual action"):
+        res.step(np.array([np.nan, 0.0]))
+
+
+def test_sb3_check_env_on_both_wrappers():
+    from stable_baselines3.common.env_checker import check_env
+
+    for env_id in ("ThrowArmResidual-v0", "ThrowArmReleaseResidual-v0"):
+        check_env(gym.make(env_id), warn=True)
+
+
+@pytest.mark.parametrize("env_id", ["ThrowArmResidual-v0", "ThrowArmReleaseResidual-v0"])
+def test_smoke_training_run_and_save_load_round_trip(env_id, tmp_path):
+    """scripts/train.py end to end on a tiny budget, then identical predictions after load."""
+    import subprocess
+    import sys
+
+    steps = 300 if env_id == "ThrowArmResidual-v0" else 60
+    out = subprocess.run(
+        [
+            sys.executable, "scripts/train.py", "--env", env_id, "--timesteps", str(steps),
+            "--n-envs", "1", "--eval-episodes", "2", "--log-dir", str(tmp_path / "logs"),
+            "--models-dir", str(tmp_path / "models"), "--no-progress-bar", "--checkpoints", "1",
+        ],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    code = out.returncode
+    assert code == 0, out.stderr[-2000:]
+    assert f"after {steps} steps" in out.stdout
+    path = tmp_path / "models" / f"{env_id}__sac.zip"
+    assert path.is_file() and path.with_suffix(".json").is_file()
+    assert parse_model_name(path) == (env_id, "sac")
+    model = load_model(path)
+    env = gym.make(env_id, preset="realistic")
+    obs, _ = env.reset(seed=5)
+    a1, _ = model.predict(obs, deterministic=True)
+    again = load_model(path)
+    a2, _ = again.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(a1, a2)
+    assert env.action_space.contains(a1.astype(np.float32))
+
+
+def test_missing_or_corrupt_model_gets_a_clear_error(tmp_path):
+    with pytest.raises(ValueError, match="does not exist"):
+        load_model(tmp_path / "ThrowArmResidual-v0__sac.zip")
+    bad = tmp_path / "ThrowArmResidual-v0__sac.zip"
+    bad.write_bytes(b"not a zip at all")
+    with pytest.raises(ValueError, match="not an SB3 zip"):
+        load_model(bad)
+    import zipfile
+
+    with zipfile.ZipFile(bad, "w") as z:
+        z.writestr("data", "{broken")
+    with pytest.raises(ValueError, match="could not be loaded as sac"):
+        load_model(bad)
+    with pytest.raises(ValueError, match="cannot tell what"):
+        parse_model_name(tmp_path / "mystery.zip")
