@@ -13,9 +13,9 @@ algorithm trains on the wrapper as it would on a plain env (DESIGN.md section 5)
    adds at most 6 % of the 8.3 N m stall torque, 0.5 N m: about the friction plus damping
    torque of the realistic preset at throwing speed (0.04 N m + 0.05 N m s/rad x 7 rad/s),
    and the size of the baseline's own peak torque. It fixes what acts *during the swing*.
-   Observation: ThrowArm-v0's 12 entries, then the plan's ``q_d`` (2, rad), ``qd_d``
-   (2, rad/s) at this step and the time left to the planned release (s): the residual sees
-   the tracking error but not the base action (Silver et al.).
+   Observation: ThrowArm-v0's 12 entries, then the tracking errors of the plan,
+   ``q_d - q`` (2, rad) and ``qd_d - qd`` (2, rad/s), and the time left to the planned
+   release (s): the residual sees the state and the plan, not the base action (Silver et al.).
 
 2. :class:`ReleaseResidualWrapper` (``ThrowArmReleaseResidual-v0``), one decision per throw,
    as in TossingBot's residual physics (Zeng et al. 2019)::
@@ -87,8 +87,8 @@ class TorqueResidualWrapper(gym.Wrapper):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         inner = base.observation_space
         t_max = float(inner.high[_OBS["time"]])
-        low = np.concatenate([inner.low, [-np.pi, -np.pi, -40.0, -40.0, -t_max]])
-        high = np.concatenate([inner.high, [np.pi, np.pi, 40.0, 40.0, t_max]])
+        low = np.concatenate([inner.low, [-1.0, -1.0, -10.0, -10.0, -t_max]])
+        high = np.concatenate([inner.high, [1.0, 1.0, 10.0, 10.0, t_max]])
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
         self._obs: np.ndarray | None = None
 
@@ -131,7 +131,9 @@ class TorqueResidualWrapper(gym.Wrapper):
 
     def _augment(self, obs: np.ndarray) -> np.ndarray:
         q_d, qd_d, t_left = self._reference(obs)
-        extra = np.concatenate([q_d, qd_d, [t_left]])
+        q = obs[[_OBS["q_shoulder"], _OBS["q_elbow"]]]
+        qd = obs[[_OBS["qd_shoulder"], _OBS["qd_elbow"]]]
+        extra = np.concatenate([q_d - q, qd_d - qd, [t_left]])
         out = np.concatenate([obs, extra])
         return np.clip(out, self.observation_space.low, self.observation_space.high)
 

@@ -18,10 +18,11 @@ ThrowArmReleaseResidual-v0:
   policy_kwargs: "dict(net_arch=[64, 64])"
 
 ThrowArmResidual-v0:
+  # tracking_weight: a small per-step shaping term on the tracking error (agents/residual.py).
   n_timesteps: 200000
   n_envs: 2
   policy: 'MlpPolicy'
-  env_kwargs: {preset: realistic}
+  env_kwargs: {preset: realistic, tracking_weight: 0.001}
   monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
   learning_rate: !!float 3e-4
   buffer_size: 200000

@@ -55,29 +55,35 @@ def _rerun_cli() -> str:
 
 
 def _read(path: Path) -> dict[str, dict[str, list]]:
-    """Temporal rows per entity path: column name -> values, concatenated over chunks; times
+    """Temporal rows per entity path: column name -> values, concatenated over chunks and
+    padded with None where a chunk lacks a column (a Clear has no positions); times
     (``sim_time``, ``log_time``) as int64 nanoseconds."""
     rows: dict[str, dict[str, list]] = {}
+    counts: dict[str, int] = {}
     for chunk in RrdReader(path).stream():
         columns = rows.setdefault(chunk.entity_path, {})
         if chunk.is_static:
             continue
+        n = counts.get(chunk.entity_path, 0)
         batch = chunk.to_record_batch()
         for name, values in zip(batch.schema.names, batch.columns, strict=True):
             if pa.types.is_temporal(values.type):
                 values = values.cast(pa.int64())
-            columns.setdefault(name, []).extend(values.to_pylist())
+            columns.setdefault(name, [None] * n).extend(values.to_pylist())
+        counts[chunk.entity_path] = n + batch.num_rows
+        for values in columns.values():
+            values.extend([None] * (n + batch.num_rows - len(values)))
     return rows
 
 
 def _n_rows(rows: dict[str, list], component: str) -> int:
-    return len(rows.get(component, []))
+    return sum(v is not None for v in rows.get(component, []))
 
 
 def _last_position(rows: dict[str, list]) -> np.ndarray:
-    """The Points3D position of the latest row on (step, sim_time)."""
-    keys = list(zip(rows["step"], rows["sim_time"], strict=True))
-    last = max(range(len(keys)), key=keys.__getitem__)
+    """The Points3D position of the latest row with one, on (step, sim_time)."""
+    rows_with = [k for k, v in enumerate(rows["Points3D:positions"]) if v]
+    last = max(rows_with, key=lambda k: (rows["step"][k], rows["sim_time"][k]))
     return np.array(rows["Points3D:positions"][last][0])
 
 
@@ -93,7 +99,7 @@ def _run_episode(recorder: gym.Env, policy: AnalyticThrowPolicy, seed: int, max_
 
 @pytest.fixture(scope="module", params=[True, False], ids=["one-step-flight", "stepped-flight"])
 def recorded(request, tmp_path_factory):
-    """One nominal episode of the analytic baseline, recorded; (path, steps, final info)."""
+    """One nominal episode of the analytic baseline, recorded; (path, steps, final info, plan)."""
     env = gym.make("ThrowArm-v0", preset="nominal", flight_in_one_step=request.param)
     policy = AnalyticThrowPolicy(env)
     path = tmp_path_factory.mktemp("rec") / "episode.rrd"
@@ -103,11 +109,11 @@ def recorded(request, tmp_path_factory):
     finally:
         recorder.close()
     assert info["is_success"]
-    return path, steps, info
+    return path, steps, info, policy.plan
 
 
 def test_entity_paths_and_blueprint(recorded):
-    path, _, _ = recorded
+    path, *_ = recorded
     assert EXPECTED_PATHS <= set(_read(path))
     reader = RrdReader(path)
     assert [r.application_id for r in reader.recordings()] == ["throwarm"]
@@ -115,20 +121,25 @@ def test_entity_paths_and_blueprint(recorded):
 
 
 def test_one_row_per_env_step(recorded):
-    path, steps, _ = recorded
+    path, steps, _, plan = recorded
     rows = _read(path)
     for joint in ("shoulder", "elbow"):
         for entity in (f"/plots/q/{joint}", f"/plots/q_d/{joint}", f"/plots/tau/{joint}/command"):
             assert _n_rows(rows[entity], "Scalars:scalars") == steps, entity
     q = rows["/plots/q/shoulder"]
     assert sorted(q["step"]) == list(range(steps))
+    # q_d is the plan at the start of each step: the time the policy acted on
+    q_d = rows["/plots/q_d/elbow"]
+    for t_ns, (value,) in zip(q_d["sim_time"][::20], q_d["Scalars:scalars"][::20], strict=True):
+        assert value == pytest.approx(plan.trajectory(t_ns * 1e-9)[0][1], abs=1e-9)
+    assert min(q_d["sim_time"]) == 0 and min(q["sim_time"]) > 0
     assert set(q["episode"]) == {0}
     # the arm has its reset pose plus one pose per step
     assert _n_rows(rows["/world/arm/links"], "LineStrips3D:strips") == steps + 1
 
 
 def test_ball_ends_at_the_landing_point(recorded):
-    path, _, info = recorded
+    path, _, info, _ = recorded
     rows = _read(path)
     landing = np.asarray(info["landing_point"])
     ball = _last_position(rows["/world/ball"])
@@ -271,10 +282,14 @@ def test_sigint_without_close_still_leaves_a_valid_file(tmp_path):
     path = tmp_path / "sigint.rrd"
     script = textwrap.dedent(
         f"""
+        import signal
+
         import gymnasium as gym
         import throw_env
         from baselines.policy import AnalyticThrowPolicy
 
+        # a child started in the background may inherit SIGINT ignored: restore Ctrl-C
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         env = gym.make("ThrowArm-v0")
         policy = AnalyticThrowPolicy(env)
         recorder = throw_env.RerunRecorder(env, {str(path)!r}, reference_fn=policy.reference)

@@ -57,6 +57,14 @@ A step's torque and reference act from the start of the step, so they are logged
 model's delay, noise and torque-speed limit. With a residual wrapper the recorder sees the
 residual action, so it logs ``info["base_torque"]`` and ``info["residual_torque"]`` instead.
 
+## Residual wrappers (``agents.residual``)
+- Around ``ThrowArmResidual-v0`` (per-step torque residual): the recorder logs
+  ``plots/tau/{joint}/base`` and ``.../residual`` from the wrapper's ``info``; pass
+  ``reference_fn=env.get_wrapper_attr("base_policy").reference`` for q_d.
+- Inside ``ReleaseResidualWrapper`` (one env step = one whole throw), i.e.
+  ``ReleaseResidualWrapper(RerunRecorder(gym.make("ThrowArm-v0"), path))``: the recorder then
+  sees every control step of the throw.
+
 ## The flight
 With ``flight_in_one_step=True`` the step that releases simulates the whole flight internally and
 the env keeps no path of it. The recorder *draws* the flight: the drag-free arc from
@@ -67,8 +75,10 @@ the step. The last logged ``world/ball`` position is ``info["landing_point"]`` i
 (float32, as Rerun stores positions).
 
 ## Batching and safety
-Per-step data is buffered and sent with ``send_columns`` at the end of each episode (one
-``log`` call costs about 50-130 us here, several times a buffered row), then the stream is flushed.
+Per-step data is buffered and sent with ``send_columns`` at the end of each episode, then the
+stream is flushed. One ``log`` call costs 50-130 us here: logging the same entities per step
+with ``log`` cost 1.7x the rollout (env step + AnalyticThrowPolicy); buffered, the recorder
+costs about 0.3x.
 ``close()`` sends a partial episode, flushes and disconnects; it also runs at interpreter exit
 (``atexit``), so a ``KeyboardInterrupt`` leaves a valid file whether or not the caller's
 ``finally`` calls ``close()``.
@@ -256,12 +266,15 @@ class RerunRecorder(gym.Wrapper):
     Args:
         env: a ThrowArm-v0 env, or any wrapper around one (``env.unwrapped`` is read).
         path: the ``.rrd`` file to write (overwritten); its directory must exist.
-        reference_fn: optional; called with no arguments in every ``step`` (before the env
-            steps), it returns the planned joint angles q_d ``(2,)`` rad for this step, or a
-            tuple whose first entry is q_d (e.g. ``AnalyticThrowPolicy.reference``, which
-            returns ``(q_d, qd_d, qdd_d)``), or None for no reference. Can also be set later as
-            the attribute ``reference_fn``. Alternatively call :meth:`log_reference` before
-            each ``step``; an explicit ``log_reference`` wins over ``reference_fn``.
+        reference_fn: optional; called with no arguments in every ``step``, right after the
+            wrapped env has stepped, it returns the planned joint angles q_d ``(2,)`` rad that
+            this step's action tracked, or a tuple whose first entry is q_d (e.g.
+            ``AnalyticThrowPolicy.reference``, which returns ``(q_d, qd_d, qdd_d)``), or None
+            for no reference. Pass the policy's ``reference`` whether the policy is called
+            outside (``step(policy(obs))``) or inside a wrapped env (a residual wrapper's
+            ``base_policy.reference``). Can also be set later as the attribute
+            ``reference_fn``. Alternatively call :meth:`log_reference` before each ``step``;
+            an explicit ``log_reference`` wins over ``reference_fn``.
 
     Raises:
         ValueError: for a path that is not a ``.rrd`` file in an existing writable directory
@@ -319,10 +332,10 @@ class RerunRecorder(gym.Wrapper):
         base = self._base
         t = float(base.data.time)
         step = self._step_count
-        elbow, hand, ball, _ = self._state()
+        elbow, hand, ball, ball_v = self._state()
         episode.arm.append((step, t, elbow, hand))
         episode.ball.append((step, t, ball))
-        self._prev_ball = self._base.ball_state()
+        self._prev_ball = (ball, ball_v)  # where a release at the next step starts
         self._episode = episode
 
         target = np.asarray(base.target, dtype=float)
@@ -358,14 +371,17 @@ class RerunRecorder(gym.Wrapper):
         self._check_open()
         episode = self._episode
         if episode is None or episode.sent:
-            raise RuntimeError("RerunRecorder.step() before reset(): call reset() first")
+            raise RuntimeError(
+                "RerunRecorder.step() before reset() or after the episode ended: call reset()"
+            )
         base = self._base
         step, t_before = self._step_count, float(base.data.time)
-        q_d = self._take_reference()
         was_released = bool(base.released)
         prev_ball = self._prev_ball
 
         obs, reward, terminated, truncated, info = self.env.step(action)
+        # after the step: a wrapper inside (a residual one) calls its base policy in step()
+        q_d = self._take_reference()
 
         self._step_count += 1
         t_after = float(base.data.time)
@@ -389,15 +405,14 @@ class RerunRecorder(gym.Wrapper):
         episode.arm.append((step, t_after, elbow, hand))
 
         if released_now:
-            p_r = info.get("release_position", prev_ball[0])
-            v_r = info.get("release_velocity", prev_ball[1])
-            t_r = float(info.get("release_time", t_before))
-            self._log_release(step, t_r, np.asarray(p_r, float), np.asarray(v_r, float))
-        if released_now and landed:
-            # the flight happened inside this step: draw it, ending at the landing point
+            # the release acts at the start of the step: the ball state after the previous step
+            # is the release state; the final info says the same when this step ends the episode
             p_r = np.asarray(info.get("release_position", prev_ball[0]), dtype=float)
             v_r = np.asarray(info.get("release_velocity", prev_ball[1]), dtype=float)
             t_r = float(info.get("release_time", t_before))
+            self._log_release(step, t_r, p_r, v_r)
+        if released_now and landed:
+            # the flight happened inside this step: draw it, ending at the landing point
             s, points = drawn_flight(p_r, v_r, landing, self._gravity_z, float(base.dt))
             times = t_r + (t_after - t_r) * s / s[-1]
             times[-1] = t_after
@@ -446,10 +461,10 @@ class RerunRecorder(gym.Wrapper):
         q_d, self._pending_reference = self._pending_reference, None
         if q_d is None and self.reference_fn is not None:
             ref = self.reference_fn()
-            if isinstance(ref, tuple | list) and len(ref) > 0 and np.ndim(ref[0]) == 1:
-                ref = ref[0]
+            if isinstance(ref, tuple):  # (q_d, qd_d, qdd_d), as AnalyticThrowPolicy.reference
+                ref = ref[0] if ref else None
             if ref is not None:
-                q_d = np.asarray(ref, dtype=float).reshape(2).copy()
+                q_d = np.array(ref, dtype=float).reshape(2)
         return q_d
 
     def _state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
