@@ -137,9 +137,10 @@ def zero_init_actor(model: Any) -> None:
 
 
 def git_commit() -> str:
+    """The checked-out commit, with ``-dirty`` when tracked files have uncommitted changes."""
     try:
         return subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
+            ["git", "describe", "--always", "--dirty", "--abbrev=7"],
             cwd=ROOT,
             capture_output=True,
             text=True,

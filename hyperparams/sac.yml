@@ -18,33 +18,34 @@ ThrowArmReleaseResidual-v0:
   policy_kwargs: "dict(net_arch=[64, 64])"
 
 ThrowArmResidual-v0:
-  # tracking_weight: a small per-step shaping term on the tracking error (agents/residual.py).
-  n_timesteps: 200000
+  # tracking_weight: a per-step shaping term on the tracking error (agents/residual.py), about
+  # -1 per episode for the baseline on the realistic preset, the size of the landing term.
+  n_timesteps: 100000
   n_envs: 2
   policy: 'MlpPolicy'
-  env_kwargs: {preset: realistic, tracking_weight: 0.001}
+  env_kwargs: {preset: realistic, tracking_weight: !!float 1e-5}
   monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
   learning_rate: !!float 3e-4
-  buffer_size: 200000
-  batch_size: 256
+  buffer_size: 100000
+  batch_size: 128
   learning_starts: 1000
   train_freq: 1
   gradient_steps: 1
   gamma: 0.99
-  policy_kwargs: "dict(net_arch=[128, 128])"
+  policy_kwargs: "dict(net_arch=[64, 64])"
 
 ThrowArm-v0:
-  # From scratch: the same budget as the per-step residual.
-  n_timesteps: 200000
+  # From scratch: the same budget and network as the per-step residual.
+  n_timesteps: 100000
   n_envs: 2
   policy: 'MlpPolicy'
   env_kwargs: {preset: realistic}
   monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
   learning_rate: !!float 3e-4
-  buffer_size: 200000
-  batch_size: 256
+  buffer_size: 100000
+  batch_size: 128
   learning_starts: 1000
   train_freq: 1
   gradient_steps: 1
   gamma: 0.99
-  policy_kwargs: "dict(net_arch=[128, 128])"
+  policy_kwargs: "dict(net_arch=[64, 64])"

@@ -1,7 +1,7 @@
 """ThrowArm's main job on embedded defaults: the baseline throws, then learned vs baseline.
 
-    python scripts/demo.py                    # what `make demo` runs (well under 2 minutes)
-    python scripts/demo.py --record demo.rrd  # also record the baseline's throws for Rerun
+    python scripts/demo.py              # what `make demo` runs (well under 2 minutes)
+    python scripts/demo.py --no-record  # without writing recordings/demo.rrd
 
 1. The analytic baseline (planning + joint-space feedback linearization) throws at a handful
    of targets in the nominal world and in the realistic one, and prints where each ball lands.
@@ -36,8 +36,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--record",
         type=Path,
-        default=None,
-        help="write the baseline's throws to this Rerun .rrd file",
+        default=ROOT / "recordings" / "demo.rrd",
+        help="write the baseline's nominal throws to this Rerun .rrd file",
+    )
+    parser.add_argument(
+        "--no-record", dest="record", action="store_const", const=None, help="do not record"
     )
     parser.add_argument(
         "--models",
@@ -61,11 +64,12 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for preset in ("nominal", "realistic"):
         env = gym.make("ThrowArm-v0", preset=preset)
+        policy = AnalyticThrowPolicy(env)
         if args.record is not None and preset == "nominal":
             from throw_env.recording import RerunRecorder
 
-            env = recorder = RerunRecorder(env, args.record)
-        policy = AnalyticThrowPolicy(env)
+            args.record.parent.mkdir(parents=True, exist_ok=True)
+            env = recorder = RerunRecorder(env, args.record, reference_fn=policy.reference)
         for k, target in enumerate(TARGETS):
             obs, _ = env.reset(seed=k, options={"target": target})
             while True:

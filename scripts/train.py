@@ -16,6 +16,7 @@ import dataclasses
 import os
 import shlex
 import shutil
+import signal
 import sys
 import time
 from pathlib import Path
@@ -96,6 +97,10 @@ def _field_docs(cls: type) -> dict[str, str]:
     return docs
 
 
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     import torch
@@ -170,13 +175,18 @@ def main(argv: list[str] | None = None) -> int:
         f"command: {command}\nargs: {dataclasses.asdict(args)}\nhyperparams: {hp}\n"
     )
     print(f"run {run_name}: {timesteps} steps, {n_envs} envs, logs in {run_dir}")
+    # Ctrl-C, and a `kill` (SIGTERM), stop training and save the model. Installed explicitly:
+    # a job started in the background inherits SIGINT ignored.
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
     t0 = time.time()
     interrupted = False
     try:
         model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=args.progress_bar)
     except KeyboardInterrupt:
         interrupted = True
-        print("\ninterrupted: saving the model before exiting")
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the save
+        print("\ninterrupted: saving the model before exiting", flush=True)
     finally:
         wall = time.time() - t0
         model.save(model_path)

@@ -12,7 +12,6 @@ from gymnasium.envs.registration import register, registry
 
 from throw_env.assets import MODEL_PATH
 from throw_env.perturbations import PRESETS
-from throw_env.recording import RerunRecorder
 from throw_env.throw_arm_v0 import ThrowArmEnv
 
 __all__ = ["MODEL_PATH", "PRESETS", "RerunRecorder", "ThrowArmEnv"]
@@ -28,3 +27,13 @@ if "ThrowArmReleaseResidual-v0" not in registry:
     register(
         id="ThrowArmReleaseResidual-v0", entry_point="agents.residual:make_release_residual_env"
     )
+
+
+def __getattr__(name: str):
+    """``throw_env.RerunRecorder`` on first use: rerun takes ~0.5 s to import, and subprocess
+    workers that only simulate should not pay for it."""
+    if name == "RerunRecorder":
+        from throw_env.recording import RerunRecorder
+
+        return RerunRecorder
+    raise AttributeError(f"module 'throw_env' has no attribute {name!r}")

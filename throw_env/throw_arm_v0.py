@@ -50,10 +50,6 @@ OBSERVATION_NAMES: tuple[str, ...] = (
 ACTION_NAMES: tuple[str, ...] = ("tau_shoulder", "tau_elbow", "release")
 
 _JOINTS = ("shoulder", "elbow")
-#: MuJoCo warnings that mean the simulation blew up (MuJoCo then resets its state).
-_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
-_BADQVEL = int(mujoco.mjtWarning.mjWARN_BADQVEL)
-_BADQPOS = int(mujoco.mjtWarning.mjWARN_BADQPOS)
 _QD_BOUND = 40.0  # (rad/s) observation bound on joint speed
 _HAND_V_BOUND = 20.0  # (m/s) observation bound on hand speed
 
@@ -291,6 +287,8 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         self._obs_low, self._obs_high = lo, hi
 
         self._jac = np.zeros((3, m.nv))
+        self._obs_buffer = np.zeros(len(OBSERVATION_NAMES))
+        self._last_obs = np.zeros(len(OBSERVATION_NAMES))
         self._target = np.zeros(2)
         self.perturbation = pert.Perturbation.sample(self._ranges, np.random.default_rng(0))
         self._reset_episode_state()
@@ -307,7 +305,7 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
             released_now = True
 
         tau_command = action[:2] * self.torque_limit
-        warnings_before = self._warning_count()
+        time_before = self.data.time
         self._advance(tau_command)
         terminated, truncated = False, False
         if self._released and self._landing is None:
@@ -315,10 +313,9 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
                 self._simulate_flight()
             else:
                 self._check_landing()
-        d = self.data
-        if self._warning_count() > warnings_before or not (
-            np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
-        ):
+        # MuJoCo resets the state (time included) when it meets a NaN, infinite or huge
+        # position, velocity or acceleration, with a warning: time going back means a blow-up.
+        if self._was_reset(time_before) or not math.isfinite(float(self.data.qvel.sum())):
             self._unstable = True
         if self._unstable:
             truncated = True
@@ -475,12 +472,12 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (3,):
             raise ValueError(f"action has shape {a.shape}: expected (3,) = {list(ACTION_NAMES)}")
-        if not np.all(np.isfinite(a)):
+        if not math.isfinite(a[0] + a[1] + a[2]):
             raise ValueError(
                 f"action = {a.tolist()} is not finite; every entry of {list(ACTION_NAMES)} "
                 "must be a finite number in [-1, 1]"
             )
-        return np.clip(a, -1.0, 1.0)
+        return a.clip(-1.0, 1.0)
 
     def _release(self) -> None:
         """Switch the grip off; log the ball's and hand's states at this instant."""
@@ -519,9 +516,10 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_comPos(self.model, d)
 
-    def _warning_count(self) -> int:
-        w = self.data.warning
-        return w[_BADQACC].number + w[_BADQVEL].number + w[_BADQPOS].number
+    def _was_reset(self, time_before: float) -> bool:
+        """Whether MuJoCo reset a blown-up state during the last control step: it restarts time
+        at 0, so time then advanced by less than ``frame_skip`` physics steps."""
+        return self.data.time < time_before + (self.frame_skip - 0.5) * self.model.opt.timestep
 
     def _simulate_flight(self) -> None:
         """Fly the ball to its landing, one control step at a time, the arm braking."""
@@ -532,8 +530,12 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
             brake, _ = servo.clip_torque(
                 -_BRAKE_GAIN * qd, qd, self.torque_limit, self.no_load_speed
             )
+            time_before = self.data.time
             self._simulate(brake, self.frame_skip)
-            if self._check_landing() or not np.isfinite(self.data.qpos).all():
+            if self._was_reset(time_before):
+                self._unstable = True
+                return
+            if self._check_landing():
                 return
 
     def _check_landing(self) -> bool:
@@ -555,22 +557,20 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         return False
 
     def _get_obs(self) -> np.ndarray:
-        q, qd = self.joint_state()
-        hand_pos, hand_vel = self.hand_state()
-        obs = np.concatenate(
-            [
-                q,
-                qd,
-                hand_pos,
-                hand_vel,
-                self._target,
-                [self.data.time, 1.0 if self._released else 0.0],
-            ]
-        )
-        if self._unstable or not np.all(np.isfinite(obs)):
+        """The observation (class docstring), built in place: this runs every control step."""
+        if self._unstable:
             # The state is garbage (or MuJoCo's reset of it): report the last sound observation.
             return self._last_obs.copy()
-        self._last_obs = np.clip(obs, self._obs_low, self._obs_high)
+        d, obs = self.data, self._obs_buffer
+        obs[0:2] = d.qpos[self._arm_qpos]
+        obs[2:4] = d.qvel[self._arm_dofs]
+        obs[4:6] = d.site_xpos[self._hand_site, ::2]
+        mujoco.mj_jacSite(self.model, d, self._jac, None, self._hand_site)
+        obs[6:8] = self._jac[::2] @ d.qvel
+        obs[8:10] = self._target
+        obs[10] = d.time
+        obs[11] = 1.0 if self._released else 0.0
+        np.clip(obs, self._obs_low, self._obs_high, out=self._last_obs)
         return self._last_obs.copy()
 
     def _get_rew(
