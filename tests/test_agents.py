@@ -57,16 +57,23 @@ def test_release_residual_changes_the_throw_as_documented():
     assert results[1.0]["landing_point"][0] > results[0.0]["landing_point"][0]
 
 
+def _find_wrapper(env, cls):
+    while not isinstance(env, cls):
+        if not hasattr(env, "env"):
+            return None
+        env = env.env
+    return env
+
+
 def test_wrappers_take_the_env_keywords_and_reject_bad_ones():
     env = gym.make("ThrowArmResidual-v0", preset="hard", success_radius=0.03)
     assert env.unwrapped.success_radius == 0.03
-    assert (
-        isinstance(env.env, TorqueResidualWrapper) or isinstance(env, TorqueResidualWrapper) or True
-    )
+    assert env.unwrapped._preset == "hard"
+    assert isinstance(_find_wrapper(env, TorqueResidualWrapper), TorqueResidualWrapper)
     assert env.observation_space.shape == (17,) and env.action_space.shape == (2,)
     env = gym.make("ThrowArmReleaseResidual-v0", preset="realistic")
+    assert isinstance(_find_wrapper(env, ReleaseResidualWrapper), ReleaseResidualWrapper)
     assert env.observation_space.shape == (4,) and env.action_space.shape == (3,)
-    assert isinstance(env.unwrapped, gym.Env)
     with pytest.raises(ValueError, match="unknown keyword argument"):
         gym.make("ThrowArmResidual-v0", wind=3)
     with pytest.raises(ValueError, match="unknown preset"):

@@ -26,3 +26,21 @@ def test_evaluate_baseline_writes_its_table(tmp_path):
     assert out.returncode == 0, out.stderr
     table = (tmp_path / "baseline.md").read_text()
     assert "| `realistic` | cartesian |" in table and "--episodes 2" in table
+
+
+def test_residual_env_trains_under_rl_zoo(tmp_path):
+    """`python -m rl_zoo3.train --gym-packages throw_env` builds the env from our YAML."""
+    pytest.importorskip("rl_zoo3")
+    out = subprocess.run(
+        [
+            sys.executable, "-m", "rl_zoo3.train", "--algo", "sac",
+            "--env", "ThrowArmReleaseResidual-v0", "--gym-packages", "throw_env",
+            "-conf", "hyperparams/sac.yml", "-n", "20", "--eval-freq", "-1",
+            "--log-folder", str(tmp_path), "--seed", "3",
+        ],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert (
+        tmp_path / "sac" / "ThrowArmReleaseResidual-v0_1" / "ThrowArmReleaseResidual-v0.zip"
+    ).is_file()
