@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from baselines.arm_params import ArmParams
-from baselines.dynamics import bias_terms, mass_matrix_terms
+from baselines.dynamics import inverse_dynamics_terms
 
 DEFAULT_OMEGA = 40.0  # (rad/s) closed-loop bandwidth of the default gains
 DEFAULT_KP = DEFAULT_OMEGA**2  # (1/s^2)
@@ -68,9 +68,7 @@ class JointFeedbackLinearization:
         w1, w2 = float(qd[0]), float(qd[1])
         a1 = qdd_d[0] + self.kv * (qd_d[0] - w1) + self.kp * (q_d[0] - q1)
         a2 = qdd_d[1] + self.kv * (qd_d[1] - w2) + self.kp * (q_d[1] - q2)
-        m11, m12, m22 = mass_matrix_terms(self.params, q2)
-        b1, b2 = bias_terms(self.params, q1, q2, w1, w2)
-        return np.array([m11 * a1 + m12 * a2 + b1, m12 * a1 + m22 * a2 + b2])
+        return np.array(inverse_dynamics_terms(self.params, q1, q2, w1, w2, a1, a2))
 
 
 class CartesianFeedbackLinearization:
@@ -122,9 +120,7 @@ class CartesianFeedbackLinearization:
         det = j11 * j22 - j12 * j21
         a1 = (j22 * ux - j12 * uz) / det
         a2 = (-j21 * ux + j11 * uz) / det
-        m11, m12, m22 = mass_matrix_terms(p, q2)
-        b1, b2 = bias_terms(p, q1, q2, w1, w2)
-        return np.array([m11 * a1 + m12 * a2 + b1, m12 * a1 + m22 * a2 + b2])
+        return np.array(inverse_dynamics_terms(p, q1, q2, w1, w2, a1, a2))
 
 
 def _hand_terms(
