@@ -44,3 +44,18 @@ def test_residual_env_trains_under_rl_zoo(tmp_path):
     assert (
         tmp_path / "sac" / "ThrowArmReleaseResidual-v0_1" / "ThrowArmReleaseResidual-v0.zip"
     ).is_file()
+
+
+def test_demo_runs_and_its_recording_verifies(tmp_path):
+    rrd = tmp_path / "demo.rrd"
+    out = subprocess.run(
+        [sys.executable, "scripts/demo.py", "--episodes", "2", "--record", str(rrd)],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "Baseline throws" in out.stdout and "| nominal | (0.30, 0.05) |" in out.stdout
+    rerun = Path(sys.executable).parent / "rerun"
+    verify = subprocess.run(
+        [str(rerun), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120
+    )
+    assert verify.returncode == 0, verify.stderr
