@@ -122,7 +122,9 @@ def zero_init_actor(model: Any) -> None:
     with torch.no_grad():
         actor = getattr(model, "actor", None)
         if actor is not None and hasattr(actor, "mu"):  # SAC, TD3
-            last = actor.mu[-1] if isinstance(actor.mu, torch.nn.Sequential) else actor.mu
+            layers = actor.mu if isinstance(actor.mu, torch.nn.Sequential) else [actor.mu]
+            # The output layer: the last Linear (TD3's is followed by a Tanh).
+            last = [m for m in layers if isinstance(m, torch.nn.Linear)][-1]
             last.weight.zero_()
             last.bias.zero_()
             if hasattr(actor, "log_std") and isinstance(actor.log_std, torch.nn.Linear):

@@ -15,31 +15,34 @@ ThrowArmReleaseResidual-v0:
   policy_kwargs: "dict(net_arch=[64, 64])"
 
 ThrowArmResidual-v0:
-  n_timesteps: 200000
+  # A deterministic actor with small fixed exploration noise (0.1 of the residual bound):
+  # SAC's entropy tuning grew the residual's noise until it spoiled throws (docs/results).
+  n_timesteps: 100000
   n_envs: 2
   policy: 'MlpPolicy'
-  env_kwargs: {preset: realistic}
+  env_kwargs: {preset: realistic, tracking_weight: !!float 1e-5}
   monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
   learning_rate: !!float 3e-4
-  buffer_size: 200000
-  batch_size: 256
-  learning_starts: 1000
+  buffer_size: 100000
+  batch_size: 128
+  learning_starts: 200
   gamma: 0.99
   noise_type: 'normal'
   noise_std: 0.1
-  policy_kwargs: "dict(net_arch=[128, 128])"
+  policy_kwargs: "dict(net_arch=[64, 64])"
 
 ThrowArm-v0:
-  n_timesteps: 200000
+  # From scratch: the same budget and network as the per-step residual.
+  n_timesteps: 100000
   n_envs: 2
   policy: 'MlpPolicy'
   env_kwargs: {preset: realistic}
   monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
   learning_rate: !!float 3e-4
-  buffer_size: 200000
-  batch_size: 256
+  buffer_size: 100000
+  batch_size: 128
   learning_starts: 1000
   gamma: 0.99
   noise_type: 'normal'
   noise_std: 0.1
-  policy_kwargs: "dict(net_arch=[128, 128])"
+  policy_kwargs: "dict(net_arch=[64, 64])"
