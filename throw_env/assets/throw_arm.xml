@@ -24,6 +24,8 @@
   </visual>
 
   <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.35 0.5 0.65" rgb2="0.05 0.05 0.08"
+      width="512" height="512"/>
     <texture name="grid" type="2d" builtin="checker" width="512" height="512"
       rgb1="0.25 0.27 0.3" rgb2="0.32 0.34 0.38"/>
     <material name="floor" texture="grid" texrepeat="8 8" reflectance="0.1"/>
@@ -58,7 +60,9 @@
   <worldbody>
     <light name="key" pos="0.4 -1.5 2.0" dir="0 0.6 -0.8" diffuse="0.6 0.6 0.6"/>
     <geom name="floor" type="plane" size="3 3 0.05" material="floor"/>
-    <camera name="side" pos="0.45 -1.9 0.45" xyaxes="1 0 0 0 0 1" fovy="45"/>
+    <!-- Side view framing x in [-0.3, 0.9] m and z in [-0.1, 0.8] m: the arm, the flight and
+         every throwable target. -->
+    <camera name="side" pos="0.3 -1.1 0.33" xyaxes="1 0 0 0 0 1" fovy="45"/>
 
     <!-- A stand-in for the humanoid's torso (visual only): ROBOTIS OP3, 0.51 m tall. -->
     <geom name="torso" class="visual" type="box" pos="-0.01 0.07 0.33" size="0.045 0.06 0.09"
