@@ -24,6 +24,9 @@ algorithm trains on the wrapper as it would on a plain env (DESIGN.md section 5)
        phi' = phi + max_angle_change * a1             (default +-0.1 rad)
        t_release' = t_release + max_time_change * a2  (default +-8 ms, whole control steps)
 
+   at the baseline's release point. A correction that would break the joint-speed or torque
+   limit is halved (up to three times, then dropped); ``info["correction"]`` is what was done.
+
    The observation is the target ``(x, z)`` and the start pose ``q`` (4 numbers); the step
    runs the whole corrected throw with the baseline and returns its final reward and info.
    It fixes biases of the release: drag, the delay, systematic speed loss.
@@ -41,7 +44,12 @@ from gymnasium import spaces
 
 from baselines.planning import ReleaseCorrection
 from baselines.policy import AnalyticThrowPolicy
-from throw_env.throw_arm_v0 import OBSERVATION_NAMES, ThrowArmEnv
+from throw_env.throw_arm_v0 import (
+    OBSERVATION_NAMES,
+    THROWABLE_DISTANCE,
+    THROWABLE_HEIGHT,
+    ThrowArmEnv,
+)
 
 _OBS = {name: i for i, name in enumerate(OBSERVATION_NAMES)}
 
@@ -168,8 +176,8 @@ class ReleaseResidualWrapper(gym.Wrapper):
             raise ValueError(f"max_speed_change = {max_speed_change!r}: must lie in [0, 1)")
         self.base_policy = AnalyticThrowPolicy(env, controller=controller)
         base = env.unwrapped
-        lo_x, lo_z = base.target_ranges[0][0], base.target_ranges[1][0]
-        hi_x, hi_z = base.target_ranges[0][1], base.target_ranges[1][1]
+        # Bounds of every target reset(options=...) accepts, not only the sampled range.
+        (lo_x, hi_x), (lo_z, hi_z) = THROWABLE_DISTANCE, THROWABLE_HEIGHT
         q_low = base.model.jnt_range[:2, 0]
         q_high = base.model.jnt_range[:2, 1]
         self.observation_space = spaces.Box(
@@ -197,7 +205,7 @@ class ReleaseResidualWrapper(gym.Wrapper):
         if a.shape != (3,) or not np.all(np.isfinite(a)):
             raise ValueError(f"residual action = {a.tolist()}: need 3 finite numbers in [-1, 1]")
         correction = self.correction(a)
-        self.base_policy.start_episode(self._obs, correction=correction)
+        episode = self.base_policy.start_episode(self._obs, correction=correction)
         obs, total, steps = self._obs, 0.0, 0
         while True:
             obs, reward, terminated, truncated, info = self.env.step(self.base_policy(obs))
@@ -205,7 +213,8 @@ class ReleaseResidualWrapper(gym.Wrapper):
             steps += 1
             if terminated or truncated:
                 break
-        info["correction"] = correction
+        info["correction"] = episode.plan.correction  # as applied (shrunk if it broke a limit)
+        info["correction_shrunk"] = episode.plan.correction != correction
         info["inner_steps"] = steps
         # The throw is over either way; a time-limit end is still the end of the decision.
         return self._context(obs), total, True, False, info

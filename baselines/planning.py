@@ -115,6 +115,7 @@ class ThrowPlan:
     peak_torque: np.ndarray
     torque_utilisation: float
     speed_utilisation: float
+    correction: ReleaseCorrection = ReleaseCorrection()
 
 
 class ThrowPlanner:
@@ -174,9 +175,13 @@ class ThrowPlanner:
         for name, value in (
             ("speed_fraction", speed_fraction),
             ("torque_fraction", torque_fraction),
+            ("min_sin_elbow", min_sin_elbow),
         ):
             if not 0.0 < value <= 1.0:
                 raise ValueError(f"{name} = {value!r}: must lie in (0, 1]")
+        for name, value in (("grid_step", grid_step), ("angle_step", angle_step)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} = {value!r}: must be a finite number > 0")
         self.params = params
         self.limits = limits
         self.shoulder = np.asarray(shoulder, dtype=float)
@@ -244,10 +249,7 @@ class ThrowPlanner:
         )
 
     def candidates(
-        self,
-        target: np.ndarray,
-        q_start: np.ndarray,
-        correction: ReleaseCorrection | None = None,
+        self, target: np.ndarray, q_start: np.ndarray
     ) -> list[tuple[float, int, float, float]]:
         """Releases ``(objective, grid index, angle, speed)``, best first, that are inside the
         speed limit and whose wind-up from ``q_start`` leaves time to release by
@@ -262,10 +264,6 @@ class ThrowPlanner:
         else:
             angles = np.broadcast_to(self._angle_grid, (len(dx), len(self._angle_grid)))
         speed = projectile_speed(dx[:, None], dz[:, None], angles, self.params.g)
-        if correction is not None:
-            # The limits apply to the release the arm will really perform.
-            speed = speed * correction.speed_scale
-            angles = angles + correction.angle_offset
         vel = np.stack([speed * np.cos(angles), speed * np.sin(angles)], axis=-1)
         jinv = self._grid_jinv[:, None]  # (n, 1, 2, 2) against vel (n, k, 2)
         qd = jinv[..., 0] * vel[..., 0:1] + jinv[..., 1] * vel[..., 1:2]
@@ -298,7 +296,8 @@ class ThrowPlanner:
         """The best feasible throw from rest at ``q_start`` to ``target`` (x, z), world frame.
 
         ``correction`` (a learned residual, say) scales the release speed, turns the release
-        angle and shifts the release time of the chosen release; the release point stays.
+        angle and shifts the release time of the baseline's chosen release; the release point
+        stays. A correction that would break a limit is shrunk (:meth:`_corrected`).
 
         Raises:
             ValueError: if the target is not finite, or no release state within the joint range,
@@ -310,13 +309,15 @@ class ThrowPlanner:
             raise ValueError(f"target = {target!r}: must be two finite numbers (x, z) in m")
         reasons: list[str] = []
         tried = 0
-        for _, i, angle, speed in self.candidates(target, q_start, correction):
+        for _, i, angle, speed in self.candidates(target, q_start):
             if tried >= max_tries:
                 break
             tried += 1
-            plan, reason = self._plan_release(target, q_start, i, angle, speed, correction)
+            plan, reason = self._plan_release(target, q_start, i, angle, speed)
             if plan is not None:
-                return plan
+                if correction is None:
+                    return plan
+                return self._corrected(plan, q_start, i, correction)
             reasons.append(reason)
         if reasons:
             # One example of each kind of rejection, torque first.
@@ -334,6 +335,31 @@ class ThrowPlanner:
             f"z in {list(THROWABLE_HEIGHT)} m (mode {self.mode!r})"
         )
 
+    def _corrected(
+        self, plan: ThrowPlan, q_start: np.ndarray, i: int, correction: ReleaseCorrection
+    ) -> ThrowPlan:
+        """``plan`` (the baseline's, at release configuration ``i``) with ``correction``
+        applied at the same release point. If the corrected throw breaks a limit, the
+        correction is halved, up to three times, and then dropped; ``plan.correction`` tells
+        what was applied."""
+        for fraction in (1.0, 0.5, 0.25, 0.125):
+            c = ReleaseCorrection(
+                speed_scale=1.0 + fraction * (correction.speed_scale - 1.0),
+                angle_offset=fraction * correction.angle_offset,
+                time_offset=fraction * correction.time_offset,
+            )
+            corrected, _ = self._plan_release(
+                plan.target,
+                q_start,
+                i,
+                plan.release_angle + c.angle_offset,
+                plan.release_speed * c.speed_scale,
+                release_shift=round(c.time_offset / self.control_dt) * self.control_dt,
+            )
+            if corrected is not None:
+                return dataclasses.replace(corrected, correction=c)
+        return plan
+
     def _plan_release(
         self,
         target: np.ndarray,
@@ -341,12 +367,9 @@ class ThrowPlanner:
         i: int,
         angle: float,
         speed: float,
-        correction: ReleaseCorrection | None = None,
+        release_shift: float = 0.0,
     ) -> tuple[ThrowPlan | None, str]:
         q_r = self._grid_q[i].copy()
-        release_shift = 0.0
-        if correction is not None:  # speed and angle are corrected already (candidates)
-            release_shift = round(correction.time_offset / self.control_dt) * self.control_dt
         v = speed * np.array([math.cos(angle), math.sin(angle)])
         qd_r = joint_velocity(self.params, q_r, v)
         swing = self.swing_time

@@ -154,16 +154,26 @@ class AnalyticThrowPolicy:
         return episode
 
     def _episode_for(self, k: int, obs: np.ndarray, start: bool) -> EpisodeState:
+        """The episode of env ``k``: a new plan at an episode's first observation (time 0, or
+        ``episode_start``). A plan needs the arm at rest at time 0, so a first sight of an
+        env mid-swing, or a target that changes mid-episode, is an error, not a silent re-plan.
+        """
         episode = self._episodes[k]
-        new = (
-            episode is None
-            or (start and episode.steps > 0)
-            or (obs[_TIME] < 0.5 * self.dt and episode.steps > 0)
-            or abs(obs[_TARGET[0]] - episode.plan.target[0]) > 1e-9
-            or abs(obs[_TARGET[1]] - episode.plan.target[1]) > 1e-9
-        )
+        at_start = obs[_TIME] < 0.5 * self.dt
+        new = episode is None or (episode.steps > 0 and (start or at_start))
         if new:
-            episode = self.start_episode(obs, k=k)
+            if not at_start:
+                raise ValueError(
+                    f"AnalyticThrowPolicy needs an episode's first observation to plan (time 0); "
+                    f"env {k} is at t = {obs[_TIME]:.3f} s: reset it first"
+                )
+            return self.start_episode(obs, k=k)
+        target = episode.plan.target
+        if abs(obs[_TARGET[0]] - target[0]) > 1e-9 or abs(obs[_TARGET[1]] - target[1]) > 1e-9:
+            raise ValueError(
+                f"the target of env {k} changed mid-episode (t = {obs[_TIME]:.3f} s) from "
+                f"{target.tolist()} to {obs[_TARGET].tolist()}: reset the env to throw again"
+            )
         return episode
 
     def _control(self, episode: EpisodeState, obs: np.ndarray):

@@ -18,12 +18,15 @@ ThrowArmReleaseResidual-v0:
   policy_kwargs: "dict(net_arch=[64, 64])"
 
 ThrowArmResidual-v0:
-  # tracking_weight: a per-step shaping term on the tracking error (agents/residual.py), about
-  # -1 per episode for the baseline on the realistic preset, the size of the landing term.
+  # tracking_weight: a per-step shaping term on the tracking error (agents/residual.py); at
+  # 1e-4 it is about -5 per episode for the baseline on the realistic preset, the landing term
+  # about -1. ent_coef starts at 0.001: SB3's default 'auto' starts at 1.0, and with per-step
+  # rewards of ~0.01 the entropy bonus then swamps the task and the residual's noise grows
+  # until it spoils throws (held-out success fell to 0.72: models/archive/).
   n_timesteps: 100000
   n_envs: 2
   policy: 'MlpPolicy'
-  env_kwargs: {preset: realistic, tracking_weight: !!float 1e-5}
+  env_kwargs: {preset: realistic, tracking_weight: !!float 1e-4}
   monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
   learning_rate: !!float 3e-4
   buffer_size: 100000
@@ -32,6 +35,7 @@ ThrowArmResidual-v0:
   train_freq: 1
   gradient_steps: 1
   gamma: 0.99
+  ent_coef: 'auto_0.001'
   policy_kwargs: "dict(net_arch=[64, 64])"
 
 ThrowArm-v0:

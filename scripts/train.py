@@ -35,6 +35,9 @@ class Args:
     """sac, ppo or td3"""
     preset: str = "realistic"
     """perturbation preset of the env: nominal, realistic or hard"""
+    env_kwargs: str = ""
+    """extra env keyword arguments over the hyperparameter file's, as key=value,key=value
+    (values read as YAML), e.g. tracking_weight=1e-4,residual_scale=0.03"""
     seed: int = 0
     """seed of the agent and of the training envs (held-out evaluation seeds are separate)"""
     timesteps: int = 0
@@ -97,6 +100,22 @@ def _field_docs(cls: type) -> dict[str, str]:
     return docs
 
 
+def _parse_kwargs(text: str) -> dict:
+    """``"a=1,b=x"`` -> ``{"a": 1, "b": "x"}`` (values read as YAML)."""
+    import yaml
+
+    out = {}
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--env-kwargs item {item!r}: expected key=value")
+        try:
+            out[key.strip()] = float(value) if not value.strip().isdigit() else int(value)
+        except ValueError:  # not a number (YAML 1.1 would read "1e-4" as a string)
+            out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
 def _interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt(signal.Signals(signum).name)
 
@@ -123,7 +142,11 @@ def main(argv: list[str] | None = None) -> int:
     zoo, algo_kwargs = training.split_hyperparams(hp)
     timesteps = args.timesteps or int(float(zoo.get("n_timesteps", 100_000)))
     n_envs = args.n_envs or int(zoo.get("n_envs", 1))
-    env_kwargs = {**dict(zoo.get("env_kwargs") or {}), "preset": args.preset}
+    try:
+        extra = _parse_kwargs(args.env_kwargs)
+    except ValueError as exc:
+        sys.exit(str(exc))
+    env_kwargs = {**dict(zoo.get("env_kwargs") or {}), **extra, "preset": args.preset}
     torch.set_num_threads(1)
 
     run_name = f"{args.env}__{args.algo}__{args.seed}__{int(time.time())}"

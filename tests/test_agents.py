@@ -137,3 +137,23 @@ def test_missing_or_corrupt_model_gets_a_clear_error(tmp_path):
         load_model(bad)
     with pytest.raises(ValueError, match="cannot tell what"):
         parse_model_name(tmp_path / "mystery.zip")
+
+
+def test_release_residual_handles_every_corner_of_its_action_box():
+    """Corrections at the box's corners never crash: one that breaks a limit is shrunk, and
+    the release point stays the baseline's."""
+    import itertools
+
+    env = gym.make("ThrowArmReleaseResidual-v0", preset="realistic")
+    wrapper = _find_wrapper(env, ReleaseResidualWrapper)
+    env.reset(seed=0, options={"target": (0.55, 0.30)})
+    env.step(np.zeros(3))
+    base_q = wrapper.base_policy.plan.q_release.copy()
+    for corner in itertools.product([-1.0, 1.0], repeat=3):
+        env.reset(seed=0, options={"target": (0.55, 0.30)})
+        _, _, terminated, _, info = env.step(np.array(corner))
+        assert terminated and np.isfinite(info["landing_error"])
+        np.testing.assert_array_equal(wrapper.base_policy.plan.q_release, base_q)
+        applied = info["correction"]
+        assert abs(applied.speed_scale - 1.0) <= 0.1 + 1e-12
+        assert info["correction_shrunk"] == (applied != wrapper.correction(np.array(corner)))

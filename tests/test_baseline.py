@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 import throw_env  # noqa: F401
-from baselines.arm_params import ArmParams
+from baselines.arm_params import ArmParams, payload_from_mjmodel
 from baselines.controllers import CartesianFeedbackLinearization, JointFeedbackLinearization
 from baselines.dynamics import forward_dynamics
+from baselines.kinematics import forward_kinematics, jacobian, jacobian_dot
 from baselines.planning import ThrowPlanner, min_speed_angle, projectile_speed
 from baselines.policy import AnalyticThrowPolicy
 
@@ -135,7 +136,14 @@ def test_controllers_linearise_the_exact_model(cls, planner):
             expected = qdd_d + 20.0 * (qd_d - qd) + 100.0 * (q_d - q)
             np.testing.assert_allclose(qdd, expected, rtol=1e-9, atol=1e-9)
         else:
-            assert np.all(np.isfinite(qdd))
+            # The hand's acceleration J qdd + Jdot qd is the commanded xdd_d + Kv e' + Kp e.
+            x, xd = forward_kinematics(params, q), jacobian(params, q) @ qd
+            x_d = forward_kinematics(params, q_d)
+            xd_d = jacobian(params, q_d) @ qd_d
+            xdd_d = jacobian(params, q_d) @ qdd_d + jacobian_dot(params, q_d, qd_d) @ qd_d
+            expected = xdd_d + 20.0 * (xd_d - xd) + 100.0 * (x_d - x)
+            hand_acc = jacobian(params, q) @ qdd + jacobian_dot(params, q, qd) @ qd
+            np.testing.assert_allclose(hand_acc, expected, rtol=1e-9, atol=1e-8)
 
 
 @pytest.mark.parametrize("controller", ["joint", "cartesian"])
@@ -182,4 +190,21 @@ def test_policy_reads_the_nominal_model_not_the_perturbed_one():
     from baselines.planning import nominal_params_with_ball
 
     assert policy.params == nominal_params_with_ball(nominal)
-    assert policy.params != ArmParams.from_mjmodel(env.unwrapped.model).with_payload(0.0577)
+    live = env.unwrapped.model  # perturbed: masses, inertias, centres of mass, ball
+    perturbed = ArmParams.from_mjmodel(live).with_payload(*payload_from_mjmodel(live))
+    for field in ("m1", "m2", "lc1", "lc2", "I1", "I2"):
+        assert getattr(policy.params, field) != pytest.approx(getattr(perturbed, field), rel=1e-6)
+
+
+def test_policy_refuses_a_mid_swing_start_or_a_changed_target(env):
+    policy = AnalyticThrowPolicy(env)
+    obs, _ = env.reset(seed=2)
+    for _ in range(5):
+        obs, *_ = env.step(policy(obs))
+    fresh = AnalyticThrowPolicy(env)
+    with pytest.raises(ValueError, match="needs an episode's first observation"):
+        fresh(obs)
+    moved = obs.copy()
+    moved[8] += 0.05
+    with pytest.raises(ValueError, match="changed mid-episode"):
+        policy(moved)

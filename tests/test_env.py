@@ -122,10 +122,23 @@ def test_perturbations_reach_the_simulator_not_the_observation():
         nominal.body_mass[ball] * p["ball_mass_scale"]
     )
     assert env.observation_space.shape == (12,)
-    env.reset(seed=4)  # a new draw starts again from the nominal values, not the last draw
-    assert env.model.body_mass[ball] != pytest.approx(
+    _, info = env.reset(seed=4)  # a new draw starts again from the nominal values
+    p = info["perturbation"]
+    arm = [nominal.body("upper_arm").id, nominal.body("forearm").id]
+    for i, body in enumerate(arm):
+        scale = p["link_mass_scale"][i]
+        assert env.model.body_mass[body] == pytest.approx(nominal.body_mass[body] * scale)
+        np.testing.assert_allclose(env.model.body_inertia[body], nominal.body_inertia[body] * scale)
+        assert env.model.body_ipos[body, 0] == pytest.approx(
+            nominal.body_ipos[body, 0] + p["com_offset"][i]
+        )
+    assert env.model.body_mass[ball] == pytest.approx(
         nominal.body_mass[ball] * p["ball_mass_scale"]
     )
+    env.reset(seed=5, options=None)
+    nominal_env = gym.make("ThrowArm-v0").unwrapped
+    nominal_env.reset(seed=5)
+    np.testing.assert_array_equal(nominal_env.model.body_mass, nominal.body_mass)
 
 
 def test_faithful_release_ball_moves_with_the_hand():
@@ -306,10 +319,10 @@ def test_rgb_array_frame_is_rendered_headless():
     env.reset(seed=0)
     try:
         frame = env.render()
-    except Exception as exc:  # no EGL on this machine
-        pytest.skip(f"headless rendering unavailable: {exc}")
-    finally:
-        pass
+    except (ImportError, RuntimeError, AttributeError) as exc:
+        if "egl" in str(exc).lower() or "gl" in type(exc).__module__.lower():
+            pytest.skip(f"headless rendering unavailable here: {exc}")  # no Mesa EGL
+        raise
     assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8
     assert frame.std() > 5  # not blank
     env.close()
@@ -331,3 +344,49 @@ def test_runs_under_sb3_subproc_vec_env_and_gymnasium_async():
     obs, *_ = envs.step(np.zeros((2, 3), dtype=np.float32))
     assert obs.shape == (2, 12)
     envs.close()
+
+
+def test_servo_model_limits_delays_and_noises_the_torque():
+    env = gym.make("ThrowArm-v0").unwrapped
+    stall, no_load = env.torque_limit[0], env.no_load_speed[0]
+    low, high = env.available_torque(np.array([0.5 * no_load, -0.5 * no_load]))
+    np.testing.assert_allclose(high, [0.5 * stall, stall])  # motoring falls, braking does not
+    np.testing.assert_allclose(low, [-stall, -0.5 * stall])
+    low, high = env.available_torque(np.array([2 * no_load, 0.0]))
+    assert high[0] == 0.0 and low[0] == -stall
+    # One step of delay: the first step applies zero torque, the second the first command.
+    env = gym.make("ThrowArm-v0", perturbations={"delay_steps": 1}).unwrapped
+    env.reset(seed=0)
+    env.step(np.array([0.1, -0.1, -1.0]))
+    np.testing.assert_array_equal(env.data.ctrl[:2], 0.0)
+    env.step(np.array([0.0, 0.0, -1.0]))
+    np.testing.assert_allclose(env.data.ctrl[:2], [0.1 * stall, -0.1 * stall])
+
+    # Noise: zero-mean, with the drawn std, reproducible from the seed.
+    # Noise, at a standstill (where the torque-speed limit does not bind): zero mean, the
+    # drawn std, reproducible from the seed.
+    def noise(seed):
+        env = gym.make("ThrowArm-v0", perturbations={"torque_noise": 0.01}).unwrapped
+        env.reset(seed=seed)
+        command = np.array([0.4, -0.4])
+        return np.array([env._servo_torque(command) - command for _ in range(2000)])
+
+    n = noise(0)
+    assert np.abs(n.mean(axis=0)).max() < 0.1 * 0.01 * stall
+    np.testing.assert_allclose(n.std(axis=0), 0.01 * stall, rtol=0.1)
+    np.testing.assert_array_equal(n, noise(0))
+    # Saturation is counted: full torque at a standstill is fine, then the limit bites.
+    env = gym.make("ThrowArm-v0").unwrapped
+    env.reset(seed=0)
+    for _ in range(30):
+        *_, info = env.step(np.array([1.0, -1.0, -1.0]))
+    assert env._saturated_steps > 0
+
+
+def test_a_delay_range_does_not_shift_the_target_draws():
+    fixed = gym.make("ThrowArm-v0", perturbations={"delay_steps": 1})
+    ranged = gym.make("ThrowArm-v0", perturbations={"delay_steps": (0, 2)})
+    for seed in range(5):
+        np.testing.assert_array_equal(
+            fixed.reset(seed=seed)[1]["target"], ranged.reset(seed=seed)[1]["target"]
+        )

@@ -22,6 +22,8 @@ Presets (magnitudes and reasons):
 
 * ``"nominal"``: none of them. The simulator is the model.
 * ``"realistic"``: what a real XW540-driven arm has that its CAD inertials do not.
+  (Air density also gives the links MuJoCo's inertia-box drag, about 6e-4 N m at 8 rad/s,
+  and the spinning ball a Magnus lift: both real, both small.)
 
   - damping 0.01-0.05 N m s/rad: the servo's current loop cancels back-EMF, but gearbox
     viscous friction remains; DESIGN.md section 4 measured 0.05 as a large effect.
@@ -173,7 +175,10 @@ class Perturbation:
             low, high = ranges[name]
             return float(rng.uniform(low, high))
 
-        low, high = ranges["delay_steps"]
+        low, high = (int(round(v)) for v in ranges["delay_steps"])
+        # One uniform draw whatever the range, so that a delay range does not shift the
+        # draws that follow (targets, reset noise) relative to a fixed delay.
+        delay = min(high, low + int(rng.uniform(0.0, high - low + 1)))
         return cls(
             damping=pair("damping"),
             frictionloss=pair("frictionloss"),
@@ -183,7 +188,7 @@ class Perturbation:
             ball_mass_scale=one("ball_mass_scale"),
             air_density=one("air_density"),
             torque_noise=one("torque_noise"),
-            delay_steps=int(rng.integers(int(round(low)), int(round(high)) + 1)),
+            delay_steps=delay,
         )
 
     def as_dict(self) -> dict[str, Any]:

@@ -134,8 +134,10 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
       non-finite state), flagged by `info["unstable"] = True`.
 
     On the final step `info` holds `target`, `release_position`, `release_velocity`,
-    `landing_point` (each (x, z) or (vx, vz), world frame), `landing_error` (m), `is_success`,
-    `release_time` (s), `peak_torque` (N m per joint) and `saturated_steps`.
+    `hand_velocity_at_release`, `landing_point` (each (x, z) or (vx, vz), world frame; NaN if
+    there was none), `landing_error` (m; inf without a landing), `is_success`, `release_time`
+    (s), `peak_torque` (N m per joint, before release), `saturated_steps` (control steps in which
+    the servo model clipped the torque), `unstable` and `perturbation`.
 
     ## Arguments
     | Parameter              | Type        | Default            | Description                          |
@@ -222,6 +224,15 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         ):
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} = {value!r}: must be a finite number > 0")
+        for name, value in (
+            ("reset_noise_scale", reset_noise_scale),
+            ("ctrl_cost_weight", ctrl_cost_weight),
+            ("landing_error_weight", landing_error_weight),
+            ("success_bonus", success_bonus),
+            ("no_release_penalty", no_release_penalty),
+        ):
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} = {value!r}: must be a finite number >= 0")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode = {render_mode!r}; valid: {self.metadata['render_modes']} or None"
@@ -309,10 +320,11 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         self._advance(tau_command)
         terminated, truncated = False, False
         if self._released and self._landing is None:
-            if released_now and self._flight_in_one_step:
+            # The step that released is checked too: a ball let go just above the target's
+            # height, falling, can pass it within this step.
+            landed = self._check_landing()
+            if not landed and released_now and self._flight_in_one_step:
                 self._simulate_flight()
-            else:
-                self._check_landing()
         # MuJoCo resets the state (time included) when it meets a NaN, infinite or huge
         # position, velocity or acceleration, with a warning: time going back means a blow-up.
         if self._was_reset(time_before) or not math.isfinite(float(self.data.qvel.sum())):
@@ -430,7 +442,8 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         self._done = False
         self._peak_torque = np.zeros(2)
         self._saturated_steps = 0
-        self._prev_ball_xz = self.data.qpos[[self._ball_qpos, self._ball_qpos + 2]].copy()
+        self._prev_ball = (0.0, 0.0, 0.0, 0.0)
+        self._prev_dt = self.dt
         delay = self.perturbation.delay_steps
         self._torque_queue = collections.deque([np.zeros(2)] * delay, maxlen=delay + 1)
         if not hasattr(self, "_reset_target"):
@@ -510,7 +523,13 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         """``n_steps`` physics steps at constant ``ctrl``, then the derived quantities the
         observation reads (positions and the hand's Jacobian) for the new state."""
         d = self.data
-        self._prev_ball_xz = d.qpos[[self._ball_qpos, self._ball_qpos + 2]]
+        self._prev_ball = (
+            float(d.qpos[self._ball_qpos]),
+            float(d.qpos[self._ball_qpos + 2]),
+            float(d.qvel[self._ball_dof]),
+            float(d.qvel[self._ball_dof + 2]),
+        )
+        self._prev_dt = n_steps * self.model.opt.timestep
         d.ctrl[:] = ctrl
         mujoco.mj_step(self.model, d, nstep=n_steps)
         mujoco.mj_kinematics(self.model, d)
@@ -539,21 +558,45 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
                 return
 
     def _check_landing(self) -> bool:
-        """Detect the ball crossing the target height descending, or reaching the floor.
+        """Detect the ball crossing the target height descending, or reaching the floor,
+        during the last control step, and record where.
 
-        The crossing point is interpolated linearly between the states before and after the
-        last physics call; over one 1 ms step of a ballistic path this is exact to
-        g dt^2 / 8 = 1.2e-6 m.
+        The path over the step is the cubic Hermite curve through the ball's positions and
+        velocities at both ends (exact for a drag-free parabola, O(dt^4) with drag), so a
+        crossing near the apex, or one that rises and falls within the step, is found too.
         """
-        x_prev, z_prev = self._prev_ball_xz
-        x_now, z_now = self.data.qpos[[self._ball_qpos, self._ball_qpos + 2]]
-        if z_now >= z_prev:
-            return False
+        x0, z0, vx0, vz0 = self._prev_ball
+        d = self.data
+        x1, z1 = d.qpos[self._ball_qpos], d.qpos[self._ball_qpos + 2]
+        vx1, vz1 = d.qvel[self._ball_dof], d.qvel[self._ball_dof + 2]
+        h = self._prev_dt
+        if z1 >= z0 and vz1 >= 0.0:
+            return False  # still rising
+
+        def hermite(p0: float, v0: float, p1: float, v1: float, s: float) -> float:
+            s2, s3 = s * s, s * s * s
+            return (
+                (2 * s3 - 3 * s2 + 1) * p0
+                + (s3 - 2 * s2 + s) * h * v0
+                + (-2 * s3 + 3 * s2) * p1
+                + (s3 - s2) * h * v1
+            )
+
+        samples = np.linspace(0.0, 1.0, 9)
+        zs = [hermite(z0, vz0, z1, vz1, t) for t in samples]
         for level in (self._target[1], self._ball_radius):
-            if z_prev >= level > z_now:
-                frac = (z_prev - level) / (z_prev - z_now)
-                self._landing = np.array([x_prev + frac * (x_now - x_prev), level])
-                return True
+            for k in range(len(samples) - 1):
+                if zs[k] >= level > zs[k + 1]:  # the first descending crossing
+                    lo, hi = samples[k], samples[k + 1]
+                    for _ in range(40):
+                        mid = 0.5 * (lo + hi)
+                        if hermite(z0, vz0, z1, vz1, mid) >= level:
+                            lo = mid
+                        else:
+                            hi = mid
+                    x = hermite(x0, vx0, x1, vx1, 0.5 * (lo + hi))
+                    self._landing = np.array([x, level])
+                    return True
         return False
 
     def _get_obs(self) -> np.ndarray:
