@@ -4,9 +4,10 @@
     python scripts/evaluate.py --models models/ThrowArmResidual-v0__sac.zip --episodes 50
 
 Every policy meets the same targets and perturbation draws (held-out seeds, above the
-training seeds). Besides the full realistic preset it runs two ablations of it: perturbations
-that act during the swing only (friction, damping, armature) and those that act on the release
-and flight only (delay, drag, ball mass, torque noise), to show what each residual fixes.
+training seeds). Besides the full realistic preset it runs two ablations of it: only the joint
+friction, damping and armature (they drain the swing's speed), and only drag, delay, ball mass
+and torque noise (drag acts on the flight; the others disturb the swing in other ways), to
+show what each residual fixes.
 
 Writes ``docs/results/agents.md`` (table), ``landing_scatter.png`` and
 ``learning_curves.png``. SB3 zips are pickles: load only files you trust.
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import multiprocessing
 import os
 import platform
 import sys
@@ -46,8 +48,8 @@ _RELEASE_ONLY = {
 }
 CONDITIONS = {
     "realistic": ("realistic", {}),
-    "realistic, swing-only perturbations": ("realistic", _SWING_ONLY),
-    "realistic, release-only perturbations": ("realistic", _RELEASE_ONLY),
+    "realistic: only friction, damping, armature": ("realistic", _SWING_ONLY),
+    "realistic: only drag, delay, ball mass, torque noise": ("realistic", _RELEASE_ONLY),
     "nominal": ("nominal", {}),
 }
 
@@ -137,7 +139,9 @@ def main(argv: list[str] | None = None) -> int:
         seeds = list(range(EVAL_SEED_START, EVAL_SEED_START + n))
         jobs += [(e, condition, seeds) for e in entries]
     t0 = time.time()
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+    # spawn, not fork: forking a process that has loaded torch can deadlock its workers.
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=args.workers, mp_context=context) as pool:
         results = list(pool.map(_run, jobs))
     elapsed = time.time() - t0
 
@@ -274,11 +278,10 @@ def _curves(paths, path: Path) -> None:
             continue
         data = np.load(curve)
         env_id, algo = parse_model_name(Path(p))
-        if "successes" in data and data["successes"].size:
-            y, what = data["successes"].mean(axis=1), "success rate"
-        else:
-            y, what = data["results"].mean(axis=1), "mean return"
-        ax.plot(data["timesteps"], y, marker=".", label=f"{_label(env_id, algo)}: {what}")
+        if "successes" not in data or not data["successes"].size:
+            continue  # no success record: nothing comparable to plot
+        y = data["successes"].mean(axis=1)
+        ax.plot(data["timesteps"], y, marker=".", label=_label(env_id, algo))
     ax.set_xscale("log")
     ax.set_xlabel("env steps (log)")
     ax.set_ylabel("held-out success rate")

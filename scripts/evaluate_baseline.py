@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import multiprocessing
 import os
 import platform
 import sys
@@ -63,7 +64,9 @@ def main(argv: list[str] | None = None) -> int:
     seeds = list(range(EVAL_SEED_START, EVAL_SEED_START + args.episodes))
     jobs = [(p, c, seeds) for p in PRESETS for c in CONTROLLERS]
     t0 = time.time()
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+    # spawn, not fork: forking a process that has loaded torch can deadlock its workers.
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=args.workers, mp_context=context) as pool:
         results = list(pool.map(_cell, jobs))
     elapsed = time.time() - t0
 
