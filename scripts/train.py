@@ -202,6 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     # a job started in the background inherits SIGINT ignored.
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
+    commit = training.git_commit()  # the code this run starts from
     t0 = time.time()
     interrupted = False
     try:
@@ -221,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
             command=command,
             timesteps=int(model.num_timesteps),
             wall_time_s=round(wall, 1),
-            git_commit=training.git_commit(),
+            git_commit=commit,
             interrupted=interrupted,
             hyperparams=hp,
             run_dir=str(run_dir),
