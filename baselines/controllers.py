@@ -38,22 +38,37 @@ DEFAULT_KV = 2.0 * DEFAULT_OMEGA  # (1/s)
 CARTESIAN_MIN_SIN_ELBOW = 0.05
 
 
-class JointFeedbackLinearization:
-    """Computed-torque control in joint space.
+class _FeedbackLinearization:
+    """The model and gains both controllers share.
 
     Args:
         params: the model the controller believes (with the ball as payload while it is held).
-        kp: position gain per joint, 1/s^2.
-        kv: velocity gain per joint, 1/s.
+        kp: position gain, 1/s^2.
+        kv: velocity gain, 1/s.
+
+    Raises:
+        ValueError: if a gain is negative or not finite.
     """
 
-    name = "joint"
-
     def __init__(self, params: ArmParams, kp: float = DEFAULT_KP, kv: float = DEFAULT_KV):
-        _check_gains(kp, kv)
+        for name, value in (("kp", kp), ("kv", kv)):
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} = {value!r}: gains must be finite and >= 0")
         self.params = params
         self.kp = float(kp)
         self.kv = float(kv)
+
+
+class JointFeedbackLinearization(_FeedbackLinearization):
+    """Computed-torque control in joint space (the same gains on both joints).
+
+    Args:
+        params: the model the controller believes (with the ball as payload while it is held).
+        kp: position gain, 1/s^2.
+        kv: velocity gain, 1/s.
+    """
+
+    name = "joint"
 
     def __call__(
         self,
@@ -71,7 +86,7 @@ class JointFeedbackLinearization:
         return np.array(inverse_dynamics_terms(self.params, q1, q2, w1, w2, a1, a2))
 
 
-class CartesianFeedbackLinearization:
+class CartesianFeedbackLinearization(_FeedbackLinearization):
     """Operational-space (Cartesian) feedback linearization of the hand position.
 
     The reference is given in joint space (the plan) and mapped to the hand:
@@ -86,10 +101,7 @@ class CartesianFeedbackLinearization:
     name = "cartesian"
 
     def __init__(self, params: ArmParams, kp: float = DEFAULT_KP, kv: float = DEFAULT_KV):
-        _check_gains(kp, kv)
-        self.params = params
-        self.kp = float(kp)
-        self.kv = float(kv)
+        super().__init__(params, kp, kv)
         self._fallback = JointFeedbackLinearization(params, kp, kv)
 
     def __call__(
@@ -138,9 +150,3 @@ def _hand_terms(
         -p.l1 * s1 * w1 * w1 - p.l2 * s12 * w12 * w12,
     )
     return x, xd, jac, jdot_qd
-
-
-def _check_gains(kp: float, kv: float) -> None:
-    for name, value in (("kp", kp), ("kv", kv)):
-        if not (math.isfinite(value) and value >= 0):
-            raise ValueError(f"{name} = {value!r}: gains must be finite and >= 0")
