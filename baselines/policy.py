@@ -135,14 +135,6 @@ class AnalyticThrowPolicy:
             return None
         return tuple(np.array(v) for v in episode.last_reference)
 
-    def base_torque(self, obs: np.ndarray, k: int = 0) -> np.ndarray:
-        """The torque (N m) the controller wants now, before saturation (no side effects
-        beyond planning a new episode)."""
-        episode = self._episode_for(k, obs, False)
-        return self._control(episode, obs)[0]
-
-    # --- Internals ---------------------------------------------------------------------------
-
     def start_episode(
         self, obs: np.ndarray, correction: ReleaseCorrection | None = None, k: int = 0
     ) -> EpisodeState:

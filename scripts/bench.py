@@ -27,6 +27,7 @@ import argparse
 import dataclasses
 import datetime
 import importlib.metadata
+import math
 import multiprocessing
 import os
 import platform
@@ -459,8 +460,7 @@ def measure_analytic(fx: Fixtures, s: Settings, r: int) -> Figures:
 ENV_PIECES: dict[str, tuple[str, int]] = {
     "check_action": ("base._check_action(a)", 1),
     "servo_torque": ("base._servo_torque(tau)", 1),
-    "warning_count": ("base._warning_count()", 2),
-    "finite_checks": ("np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()", 1),
+    "instability_check": ("base._was_reset(0.0) or not math.isfinite(float(d.qvel.sum()))", 1),
     "kinematics_compos": ("mujoco.mj_kinematics(m, d); mujoco.mj_comPos(m, d)", 1),
     "get_obs": ("base._get_obs()", 1),
     "get_rew": ("base._get_rew(a, False, False)", 1),
@@ -472,7 +472,7 @@ def measure_env_internals(fx: Fixtures, s: Settings, r: int) -> Figures:
     call, timed on the unwrapped env just after a reset."""
     base = fx.env.unwrapped
     base.reset(seed=s.seed)
-    ns = {"mujoco": mujoco, "np": np, "m": base.model, "d": base.data, "base": base}
+    ns = {"mujoco": mujoco, "np": np, "math": math, "m": base.model, "d": base.data, "base": base}
     ns |= {"a": np.array([0.1, -0.2, -1.0], dtype=np.float32), "tau": np.array([1.0, -2.0])}
     out: Figures = {}
     for name, (stmt, _) in ENV_PIECES.items():
@@ -763,8 +763,7 @@ def explain_targets(
     labels = {
         "check_action": "action check (`_check_action`: asarray, isfinite, clip)",
         "servo_torque": "servo model (`_servo_torque`: delay queue, `clip_torque`)",
-        "warning_count": "2 x `_warning_count`",
-        "finite_checks": "finite checks of qpos and qvel",
+        "instability_check": "instability check (MuJoCo reset? finite qvel?)",
         "kinematics_compos": "`mj_kinematics` + `mj_comPos` after `mj_step`",
         "get_obs": "observation (`_get_obs`: Jacobian, concatenate, clip, copies)",
         "get_rew": "reward and its info dict (`_get_rew`)",
