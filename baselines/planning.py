@@ -12,8 +12,9 @@ The chain of the poster (DESIGN.md sections 2-3):
 2. **Release point and angle** searched over a grid of arm configurations (the reachable
    workspace in front of the shoulder, inside the joint range and away from the straight-arm
    singularity) and angles.
-3. **Joint state at release**: the grid is in joint space, so IK is implicit; the joint speeds
-   are ``qd_r = J(q_r)^-1 v`` (the poster's method, :func:`baselines.kinematics.joint_velocity`).
+3. **Joint state at release** (the poster's method): IK of the release point for ``q_r``
+   (:func:`baselines.kinematics.inverse_kinematics`, the positive elbow branch), then
+   ``qd_r = J(q_r)^-1 v`` (:func:`baselines.kinematics.joint_velocity`).
 4. **Trajectory**: quintics from rest at the start pose through a wind-up (rest) to
    ``(q_r, qd_r)`` at ``t_r``, then a follow-through to rest inside the joint limits.
 5. **Feasibility**: inverse dynamics of the analytic model (with the ball as payload) along the
@@ -38,7 +39,7 @@ import numpy as np
 
 from baselines.arm_params import ArmParams, payload_from_mjmodel
 from baselines.dynamics import inverse_dynamics_terms
-from baselines.kinematics import forward_kinematics, joint_velocity
+from baselines.kinematics import forward_kinematics, inverse_kinematics, joint_velocity
 from baselines.trajectory import Knot, PiecewiseQuintic
 from throw_env.servo import available_torque
 from throw_env.throw_arm_v0 import THROWABLE_DISTANCE, THROWABLE_HEIGHT
@@ -369,7 +370,9 @@ class ThrowPlanner:
         speed: float,
         release_shift: float = 0.0,
     ) -> tuple[ThrowPlan | None, str]:
-        q_r = self._grid_q[i].copy()
+        # The poster's chain: the release point, then IK for the joint angles (the positive
+        # elbow branch, the model's elbow range), then J^-1 v for the joint speeds.
+        q_r = inverse_kinematics(self.params, self._grid_p[i] - self.shoulder, elbow="positive")
         v = speed * np.array([math.cos(angle), math.sin(angle)])
         qd_r = joint_velocity(self.params, q_r, v)
         swing = self.swing_time
