@@ -59,3 +59,17 @@ def test_demo_runs_and_its_recording_verifies(tmp_path):
         [str(rerun), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120
     )
     assert verify.returncode == 0, verify.stderr
+
+
+@pytest.mark.parametrize("model", sorted(Path("models").glob("ThrowArm*Residual-v0__*.zip"))[:2])
+def test_record_a_learned_policy(model, tmp_path):
+    rrd = tmp_path / "learned.rrd"
+    out = subprocess.run(
+        [sys.executable, "scripts/record.py", "--policy", str(model), "--episodes", "1",
+         "--preset", "realistic", "--out", str(rrd)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    rerun = Path(sys.executable).parent / "rerun"
+    verify = subprocess.run([str(rerun), "rrd", "verify", str(rrd)], capture_output=True, text=True)
+    assert verify.returncode == 0, verify.stderr
