@@ -237,28 +237,34 @@ def _argstr(args) -> str:
 
 
 def _scatter(entries, throws_by, path: Path) -> None:
+    """One panel per policy: landing x - target x against target distance, realistic."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for e in entries:
-        ts = throws_by.get((e.label, "realistic"))
-        if not ts:
-            continue
+    shown = [e for e in entries if throws_by.get((e.label, "realistic"))]
+    cols = min(4, len(shown))
+    rows = int(np.ceil(len(shown) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), sharex=True, sharey=True)
+    axes = np.atleast_1d(axes).ravel()
+    for ax, e in zip(axes, shown, strict=False):
+        ts = throws_by[(e.label, "realistic")]
         x = np.array([t.target[0] for t in ts])
         dx = np.array([t.landing_point[0] - t.target[0] for t in ts]) * 1000
-        ax.scatter(x, dx, s=8, alpha=0.6, label=e.label)
-    ax.axhspan(-50, 50, color="green", alpha=0.08, label="success radius (5 cm)")
-    ax.axhline(0, color="k", lw=0.5)
-    ax.set_xlabel("target distance (m)")
-    ax.set_ylabel("landing x - target x (mm)")
-    ax.set_title("Where the ball lands, realistic preset, held-out seeds")
-    ax.legend(fontsize=7, loc="lower left")
+        ax.axhspan(-50, 50, color="green", alpha=0.1)
+        ax.axhline(0, color="k", lw=0.5)
+        ax.scatter(x, np.clip(dx, -150, 150), s=6, alpha=0.6)
+        ax.set_title(e.label, fontsize=8)
+        ax.set_ylim(-155, 155)
+    for ax in axes[len(shown) :]:
+        ax.axis("off")
+    fig.supxlabel("target distance (m)")
+    fig.supylabel("landing x - target x (mm, clipped at 150)")
+    fig.suptitle("Where the ball lands: realistic preset, held-out seeds (green: 5 cm radius)")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
