@@ -300,9 +300,15 @@ def test_sigint_without_close_still_leaves_a_valid_file(tmp_path):
             while not done:
                 obs, _, terminated, truncated, _ = recorder.step(policy(obs))
                 done = terminated or truncated
-            if seed == 0:
-                print("recorded", flush=True)
             seed += 1
+            if seed == 1:
+                obs, _ = recorder.reset(seed=seed)  # episode 1 has started when we say so
+                print("recorded", flush=True)
+                done = False
+                while not done:
+                    obs, _, terminated, truncated, _ = recorder.step(policy(obs))
+                    done = terminated or truncated
+                seed += 1
         """
     )
     root = Path(__file__).resolve().parents[1]
@@ -317,7 +323,7 @@ def test_sigint_without_close_still_leaves_a_valid_file(tmp_path):
     )
     try:
         assert proc.stdout.readline().strip() == "recorded", proc.stderr.read()
-        time.sleep(0.3)  # into a later episode (about 0.1 s each)
+        time.sleep(0.3)  # episode 1 or later (about 0.1 s each)
         proc.send_signal(signal.SIGINT)
         _, stderr = proc.communicate(timeout=60)
     finally:

@@ -87,9 +87,12 @@ costs about 0.3x.
 from __future__ import annotations
 
 import atexit
+import contextlib
 import math
 import os
+import signal
 import tempfile
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -244,6 +247,25 @@ def blueprint() -> rrb.Blueprint:
         rrb.TimePanel(timeline="step"),
         collapse_panels=False,
     )
+
+
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Hold a SIGINT (Ctrl-C) that arrives inside the block and deliver it at its end.
+
+    Only the main thread receives signals; elsewhere this does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[tuple[int, Any]] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append((signum, frame)))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if caught and callable(previous):
+            previous(*caught[0])
 
 
 class _Episode:
@@ -607,13 +629,18 @@ class RerunRecorder(gym.Wrapper):
             s.log("events", rr.TextLog(f"episode {index}: flight timed out", level="WARN"))
 
     def _finish_episode(self) -> None:
-        """Send the buffered episode in columns and flush (once per episode)."""
+        """Send the buffered episode in columns and flush (once per episode).
+
+        Ctrl-C is held back until the episode is sent: an interrupt in the middle would leave
+        it half sent, and marked or not, part of it would be lost or sent twice.
+        """
         episode = self._episode
         if episode is None or episode.sent:
             return
-        episode.sent = True
-        self._send_columns(episode)
-        self._stream.flush()
+        with _sigint_deferred():
+            self._send_columns(episode)
+            self._stream.flush()
+            episode.sent = True
 
     def _indexes(self, episode: _Episode, rows: list[tuple]) -> list[rr.TimeColumn]:
         return [
