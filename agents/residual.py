@@ -130,15 +130,17 @@ class TorqueResidualWrapper(gym.Wrapper):
         return q_d, qd_d, episode.plan.release_time - float(obs[_OBS["time"]])
 
     def _tracking_cost(self, obs: np.ndarray) -> float:
+        """For ``obs``, the observation :meth:`_augment` last built (and whose reference it
+        kept)."""
         if self.tracking_weight == 0.0 or obs[_OBS["released"]] > 0.5:
             return 0.0
-        q_d, qd_d, _ = self._reference(obs)
+        q_d, qd_d, _ = self._last_reference
         e_q = (q_d - obs[[_OBS["q_shoulder"], _OBS["q_elbow"]]]) / 0.01
         e_qd = (qd_d - obs[[_OBS["qd_shoulder"], _OBS["qd_elbow"]]]) / 0.1
         return self.tracking_weight * float(np.sum(e_q**2) + np.sum(e_qd**2))
 
     def _augment(self, obs: np.ndarray) -> np.ndarray:
-        q_d, qd_d, t_left = self._reference(obs)
+        q_d, qd_d, t_left = self._last_reference = self._reference(obs)
         q = obs[[_OBS["q_shoulder"], _OBS["q_elbow"]]]
         qd = obs[[_OBS["qd_shoulder"], _OBS["qd_elbow"]]]
         extra = np.concatenate([q_d - q, qd_d - qd, [t_left]])

@@ -33,9 +33,10 @@ class Throw:
     episode_return: float
 
 
-def rollout(env: Any, policy: Any, seed: int) -> Throw:
-    """Run one episode of ``env`` (reset with ``seed``) under ``policy``; return its throw."""
-    obs, _ = env.reset(seed=seed)
+def rollout(env: Any, policy: Any, seed: int, options: dict[str, Any] | None = None) -> Throw:
+    """Run one episode of ``env`` (reset with ``seed`` and ``options``) under ``policy``;
+    return its throw."""
+    obs, _ = env.reset(seed=seed, options=options)
     start, total, steps = True, 0.0, 0
     while True:
         action, _ = policy.predict(

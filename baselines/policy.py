@@ -100,8 +100,9 @@ class AnalyticThrowPolicy:
         deterministic: bool = False,
     ) -> tuple[np.ndarray, None]:
         """SB3's interface: ``(action, state)`` for one observation ``(12,)`` or a batch
-        ``(n_envs, 12)``. ``episode_start`` (per env) forces a re-plan; without it, a new
-        episode is recognised from the observation (time 0, or a new target)."""
+        ``(n_envs, 12)``. A new episode is recognised from its first observation (time 0) or
+        from ``episode_start`` (per env); one seen first mid-swing, or a target that changes
+        mid-episode, raises ``ValueError``."""
         obs = np.asarray(observation, dtype=float)
         batch = obs.reshape(-1, obs.shape[-1])
         if len(self._episodes) != len(batch):

@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import throw_env  # noqa: F401
     from agents.models import load_model, parse_model_name
-    from baselines.evaluation import EVAL_SEED_START, Summary, evaluate, markdown_table
+    from baselines.evaluation import EVAL_SEED_START, Summary, evaluate, markdown_table, rollout
     from baselines.policy import AnalyticThrowPolicy
 
     t0 = time.time()
@@ -71,20 +71,15 @@ def main(argv: list[str] | None = None) -> int:
             args.record.parent.mkdir(parents=True, exist_ok=True)
             env = recorder = RerunRecorder(env, args.record, reference_fn=policy.reference)
         for k, target in enumerate(TARGETS):
-            obs, _ = env.reset(seed=k, options={"target": target})
-            while True:
-                action = policy(obs)
-                obs, _, terminated, truncated, info = env.step(action)
-                if terminated or truncated:
-                    break
-            land = info["landing_point"]
+            throw = rollout(env, policy, seed=k, options={"target": target})
+            land = throw.landing_point
             rows.append(
                 [
                     preset,
                     f"({target[0]:.2f}, {target[1]:.2f})",
                     f"({land[0]:.4f}, {land[1]:.3f})",
-                    f"{info['landing_error'] * 1000:.1f}",
-                    "yes" if info["is_success"] else "no",
+                    f"{throw.landing_error * 1000:.1f}",
+                    "yes" if throw.is_success else "no",
                 ]
             )
         env.close()

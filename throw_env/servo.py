@@ -24,15 +24,13 @@ def available_torque(
         stall_torque: stall torque per joint, N m.
         no_load_speed: no-load speed per joint, rad/s.
     """
-    qd = np.asarray(qd, dtype=float)
-    motoring = stall_torque * np.clip(1.0 - np.abs(qd) / no_load_speed, 0.0, 1.0)
-    high = np.where(qd > 0, motoring, stall_torque)
-    low = -np.where(qd < 0, motoring, stall_torque)
-    return low, high
+    bounds = np.vectorize(torque_bounds, otypes=[float, float])
+    return bounds(np.asarray(qd, dtype=float), stall_torque, no_load_speed)
 
 
 def torque_bounds(qd: float, stall_torque: float, no_load_speed: float) -> tuple[float, float]:
-    """:func:`available_torque` for one joint, with plain floats (the per-step fast path)."""
+    """The torque limits of one joint, with plain floats (the per-step fast path); the
+    formula is :func:`available_torque`'s."""
     motoring = stall_torque * min(1.0, max(0.0, 1.0 - abs(qd) / no_load_speed))
     high = motoring if qd > 0 else stall_torque
     low = -motoring if qd < 0 else -stall_torque

@@ -301,6 +301,7 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         self._obs_buffer = np.zeros(len(OBSERVATION_NAMES))
         self._last_obs = np.zeros(len(OBSERVATION_NAMES))
         self._target = np.zeros(2)
+        self._reset_target: np.ndarray | None = None  # a target given to reset(options=...)
         self.perturbation = pert.Perturbation.sample(self._ranges, np.random.default_rng(0))
         self._reset_episode_state()
 
@@ -416,9 +417,12 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
     def hand_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Hand site position (x, z) and velocity (vx, vz), world frame; needs current
         kinematics (the env updates them after every step and reset)."""
+        return self.data.site_xpos[self._hand_site][[0, 2]].copy(), self._hand_velocity()
+
+    def _hand_velocity(self) -> np.ndarray:
+        """``(vx, vz)`` of the hand site, m/s: the site Jacobian's x and z rows times qvel."""
         mujoco.mj_jacSite(self.model, self.data, self._jac, None, self._hand_site)
-        vel = self._jac @ self.data.qvel
-        return self.data.site_xpos[self._hand_site][[0, 2]].copy(), vel[[0, 2]]
+        return self._jac[::2] @ self.data.qvel
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Arm joint angles (rad) and speeds (rad/s): the analytic q and qd."""
@@ -446,8 +450,6 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         self._prev_dt = self.dt
         delay = self.perturbation.delay_steps
         self._torque_queue = collections.deque([np.zeros(2)] * delay, maxlen=delay + 1)
-        if not hasattr(self, "_reset_target"):
-            self._reset_target = None
 
     def _set_start_state(self, q: np.ndarray, target: np.ndarray) -> None:
         """Arm at ``q`` at rest, the ball on the hand with the grip's pose, the target placed."""
@@ -608,8 +610,7 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         obs[0:2] = d.qpos[self._arm_qpos]
         obs[2:4] = d.qvel[self._arm_dofs]
         obs[4:6] = d.site_xpos[self._hand_site, ::2]
-        mujoco.mj_jacSite(self.model, d, self._jac, None, self._hand_site)
-        obs[6:8] = self._jac[::2] @ d.qvel
+        obs[6:8] = self._hand_velocity()
         obs[8:10] = self._target
         obs[10] = d.time
         obs[11] = 1.0 if self._released else 0.0
