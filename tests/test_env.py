@@ -390,3 +390,13 @@ def test_a_delay_range_does_not_shift_the_target_draws():
         np.testing.assert_array_equal(
             fixed.reset(seed=seed)[1]["target"], ranged.reset(seed=seed)[1]["target"]
         )
+
+
+def test_array_and_scalar_servo_limits_are_the_same_formula():
+    from throw_env.servo import available_torque, torque_bounds
+
+    qd = np.linspace(-12.0, 12.0, 481)
+    low, high = available_torque(qd, 8.3, 9.215)
+    scalar = np.array([torque_bounds(float(w), 8.3, 9.215) for w in qd])
+    np.testing.assert_array_equal(low, scalar[:, 0])
+    np.testing.assert_array_equal(high, scalar[:, 1])
