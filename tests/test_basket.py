@@ -3,13 +3,12 @@ outcomes, the drag model the baseline believes, and the env's Gymnasium surface.
 
 import math
 import pickle
-import warnings
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env, data_equivalence
+from gymnasium.utils.env_checker import data_equivalence
 
 import throw_env
 from baselines.evaluation import rollout
@@ -208,21 +207,6 @@ def test_the_default_basket_range_plans_at_both_ends_under_reset_noise(rules):
         for dq in [(a, b) for a in (-noise, noise) for b in (-noise, noise)]:
             plan = planner.plan(np.array([x, rim]), home + np.array(dq))
             assert plan.release_speed > 0
-
-
-def test_gymnasium_check_env_passes_without_warnings():
-    env = gym.make("ThrowArmBasket-v0").unwrapped
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        check_env(env, skip_render_check=True)
-
-
-def test_sb3_check_env_passes_without_warnings():
-    from stable_baselines3.common.env_checker import check_env as sb3_check_env
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        sb3_check_env(ThrowArmBasketEnv(), warn=True)
 
 
 def _episode(env, seed, actions):

@@ -40,19 +40,14 @@ def _swing_and_release(env, seed=0, target=(0.45, 0.15), release_step=60, torque
     raise AssertionError("episode did not end")
 
 
-def test_gymnasium_check_env_passes_without_warnings():
-    env = gym.make("ThrowArm-v0").unwrapped
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        check_env(env, skip_render_check=True)
-
-
-def test_sb3_check_env_passes_without_warnings():
-    from stable_baselines3.common.env_checker import check_env
+@pytest.mark.parametrize("env_id", ["ThrowArm-v0", "ThrowArmBasket-v0"])
+def test_gymnasium_and_sb3_checkers_pass_without_warnings(env_id):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        check_env(ThrowArmEnv(), warn=True)
+        check_env(gym.make(env_id).unwrapped, skip_render_check=True)
+        sb3_check_env(gym.make(env_id).unwrapped, warn=True)
 
 
 @pytest.mark.parametrize("preset", ["nominal", "realistic"])
