@@ -165,12 +165,13 @@ def match_report(sweep_dir: Path, out_dir: Path | None = RESULTS_DIR) -> str:
     table = aggregate(runs)
     manifest = json.loads((sweep_dir / "sweep.json").read_text())
     commands = [i["command"] for i in manifest["invocations"]]
-    cpus_per_run = max(int(i.get("cpus_per_run", 1)) for i in manifest["invocations"])
+    cpus_per_run = int(manifest["invocations"][-1].get("cpus_per_run", 1))
     throws = max(len(r["evaluation"]["nominal"]["error"][0]) for r in runs)
     later = f"throws 2-{throws}"
-    commits = sorted({r["commit"] for r in runs})
+    added = [a for r in runs for a in r.get("added", [])]  # conditions evaluated later
+    commits = sorted({r["commit"] for r in runs} | {a["commit"] for a in added})
     train = sum(r["train_seconds"] for r in runs)
-    total = sum(r["seconds"] for r in runs)
+    total = sum(r["seconds"] for r in runs) + sum(a["seconds"] for a in added)
     lines = [
         "# Matches: learning from misses",
         "",
@@ -180,7 +181,7 @@ def match_report(sweep_dir: Path, out_dir: Path | None = RESULTS_DIR) -> str:
         + "; then ".join(f"`{c}`" for c in commands)
         + f" (resumed {len(commands) - 1} times) at commit(s) {', '.join(f'`{c}`' for c in commits)}.",
         f"{len(runs)} runs; run time summed over runs {total / 3600:.2f} h ({train / 3600:.2f} h "
-        f"of it training). A run asks Ray for {cpus_per_run} CPU(s), so a machine of C cores "
+        f"of it training). A run asks Ray for {cpus_per_run} CPU(s) (the last invocation), so a machine of C cores "
         f"runs C / {cpus_per_run} at a time: the sweep's wall time is about the sum divided by "
         "the runs at once over all machines (down to the longest run, "
         f"{max(r['seconds'] for r in runs) / 60:.0f} min).",
@@ -190,7 +191,7 @@ def match_report(sweep_dir: Path, out_dir: Path | None = RESULTS_DIR) -> str:
         "basket: also the share scored); a trained method's cell is the IQM over its training "
         "seeds [95 % stratified-bootstrap CI] (rliable), a baseline's the value over its "
         "matches [95 % bootstrap CI over matches]. The held-out conditions widen every "
-        "realistic range 1.5 and 2.5 times about its nominal value (the supply voltage stops at "
+        "realistic range 1.5, 2 and 2.5 times about its nominal value (the supply voltage stops at "
         "the servo's 10 V minimum); no training used them.",
         "",
     ]

@@ -15,7 +15,10 @@ moved aside to ``{name}.incomplete-{time}`` and the run starts again, so nothing
 interrupted sweep resumes. The report (``agents.match_report``) is built from the saved runs.
 
 Conditions (:data:`CONDITIONS`): the presets, and held-out ones no training used: every
-realistic range widened 1.5 and 2.5 times about its nominal value (``agents.match.widened``).
+realistic range widened 1.5, 2 and 2.5 times about its nominal value (``agents.match.widened``).
+A finished run that lacks a condition (one added to :data:`CONDITIONS` after it ran) is
+evaluated in that condition only when the sweep is run again; its training and the conditions
+it has are kept.
 """
 
 from __future__ import annotations
@@ -99,6 +102,7 @@ CONDITIONS: dict[str, tuple[str, float | None]] = {
     "realistic": ("realistic", None),
     "hard": ("hard", None),
     "held-out: realistic x1.5": ("realistic", 1.5),
+    "held-out: realistic x2": ("realistic", 2.0),
     "held-out: realistic x2.5": ("realistic", 2.5),
 }
 
@@ -184,8 +188,9 @@ def plan_runs(config: SweepConfig) -> list[RunSpec]:
 
 def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
     """Train (if the method trains) and evaluate one run in ``runs_dir/spec.name``; write
-    ``done.json`` last. Returns what ``done.json`` holds. Runs in a Ray worker: everything it
-    needs is imported here."""
+    ``done.json`` last. A finished run is only evaluated in the conditions it lacks
+    (:func:`missing_conditions`). Returns what ``done.json`` holds. Runs in a Ray worker:
+    everything it needs is imported here."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     import agents  # noqa: F401  (registers the envs)
     from agents.training import TrainConfig, train
@@ -193,6 +198,8 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
     method = METHODS[spec.method]
     run_dir = Path(runs_dir) / spec.name
     t0 = time.time()
+    if (run_dir / "done.json").is_file():
+        return _add_conditions(spec, run_dir)
     model_path = None
     train_seconds = 0.0
     if method.trained and _trained(run_dir):  # training finished, the evaluation did not
@@ -247,6 +254,37 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
     return done
 
 
+def missing_conditions(run_dir: Path) -> list[str]:
+    """The conditions of :data:`CONDITIONS` a run's ``evaluation.json`` lacks (all of them if
+    it has none)."""
+    path = run_dir / "evaluation.json"
+    have = json.loads(path.read_text()) if path.is_file() else {}
+    return [name for name in CONDITIONS if name not in have]
+
+
+def _add_conditions(spec: RunSpec, run_dir: Path) -> dict[str, Any]:
+    """Evaluate a finished run in the conditions it lacks, keep the rest, and note the addition
+    in ``done.json`` (the training and the earlier evaluation stay as they were)."""
+    method = METHODS[spec.method]
+    t0 = time.time()
+    missing = missing_conditions(run_dir)
+    evaluation = json.loads((run_dir / "evaluation.json").read_text())
+    model_path = run_dir / "model.zip" if method.trained else None
+    evaluation.update(evaluate_run(method, model_path, spec.matches, spec.throws, missing))
+    done = json.loads((run_dir / "done.json").read_text())
+    done.setdefault("added", []).append(
+        {
+            "conditions": missing,
+            "seconds": round(time.time() - t0, 1),
+            "commit": Provenance.now().commit,
+        }
+    )
+    write_atomically(run_dir / "evaluation.json", json.dumps(evaluation))
+    write_atomically(run_dir / "done.json", json.dumps(done, indent=1))
+    done["seconds"] = done["added"][-1]["seconds"]
+    return done
+
+
 def _trained(run_dir: Path) -> bool:
     """Whether ``run_dir`` holds a finished (not interrupted) training run's model."""
     record = run_dir / "record.json"
@@ -256,17 +294,23 @@ def _trained(run_dir: Path) -> bool:
 
 
 def evaluate_run(
-    method: Method, model_path: Path | None, matches: int, throws: int
+    method: Method,
+    model_path: Path | None,
+    matches: int,
+    throws: int,
+    conditions: Sequence[str] | None = None,
 ) -> dict[str, Any]:
-    """Every condition's matches: ``{condition: {"error": [[m per throw]], "scored": ...}}``
-    (``scored`` on the basket only), match ``k`` of every condition seeded
-    ``EVAL_MATCH_SEED + k`` whatever the method (the same robots and targets for all)."""
+    """The matches of every condition (or of ``conditions``, names of :data:`CONDITIONS`):
+    ``{condition: {"error": [[m per throw]], "scored": ...}}`` (``scored`` on the basket only),
+    match ``k`` of every condition seeded ``EVAL_MATCH_SEED + k`` whatever the method (the same
+    robots and targets for all)."""
     import gymnasium as gym
 
     from agents.match import widened
 
     out: dict[str, Any] = {}
-    for condition, (preset, factor) in CONDITIONS.items():
+    for condition in CONDITIONS if conditions is None else conditions:
+        preset, factor = CONDITIONS[condition]
         overrides = None if factor is None else widened(factor, method.task)
         kwargs: dict[str, Any] = {"task": method.task, "preset": preset, "throws": throws}
         if overrides is not None:
@@ -388,8 +432,11 @@ def run_sweep(config: SweepConfig, argv: Sequence[str] | None = None) -> int:
             folder = runs_dir / spec.name
             if (folder / "done.json").is_file():
                 _check_same(spec, json.loads((folder / "done.json").read_text()), folder)
-                print(f"skip {spec.name}: finished", flush=True)
-                continue
+                missing = missing_conditions(folder)
+                if not missing:
+                    print(f"skip {spec.name}: finished", flush=True)
+                    continue
+                print(f"evaluate {spec.name} in the conditions it lacks: {missing}", flush=True)
             if folder.exists() and METHODS[spec.method].trained and _trained(folder):
                 print(f"evaluate {spec.name}: its training had finished", flush=True)
             elif folder.exists():

@@ -17,7 +17,7 @@ from gymnasium.utils.env_checker import check_env, data_equivalence
 import agents  # noqa: F401
 from agents.adaptive import NewtonAdaptivePolicy
 from agents.match import OFFSET_SCALE, ThrowArmMatchEnv, observation_names, widened
-from agents.sweep import SweepConfig, plan_runs
+from agents.sweep import CONDITIONS, RunSpec, SweepConfig, missing_conditions, plan_runs, run_one
 
 
 def _names(env):
@@ -167,3 +167,25 @@ def test_a_sweep_on_local_ray_resumes_without_redoing_a_finished_run(tmp_path):
     assert (
         len(evaluation["realistic"]["error"]) == 1 and len(evaluation["realistic"]["error"][0]) == 2
     )
+
+
+def test_a_finished_run_is_evaluated_only_in_a_condition_it_lacks(tmp_path):
+    """A condition added after a run finished: running it again evaluates that one condition
+    and keeps the others and the run's record."""
+    spec = RunSpec("newton_adaptive", 0, None, matches=1, throws=2)
+    first = run_one(spec, str(tmp_path))
+    folder = tmp_path / spec.name
+    evaluation = json.loads((folder / "evaluation.json").read_text())
+    assert list(evaluation) == list(CONDITIONS)
+    dropped = "held-out: realistic x2"
+    kept = {name: v for name, v in evaluation.items() if name != dropped}
+    (folder / "evaluation.json").write_text(json.dumps(kept))
+    assert missing_conditions(folder) == [dropped]
+
+    again = run_one(spec, str(tmp_path))
+    after = json.loads((folder / "evaluation.json").read_text())
+    assert after[dropped] == evaluation[dropped]  # the same held-out matches, thrown again
+    assert {name: after[name] for name in kept} == kept
+    assert again["added"][0]["conditions"] == [dropped]
+    assert again["spec"] == first["spec"] and again["train_seconds"] == first["train_seconds"]
+    assert missing_conditions(folder) == []
