@@ -183,7 +183,7 @@ def basket_report(
     for spec in trained:
         rec = model_record(Path(spec.model))
         budgets.append(
-            f"- `{Path(spec.model).name}`: {rec.get('timesteps', 0):,} throws, "
+            f"- `{Path(spec.model).name}`: {rec.get('timesteps', 0):,} env steps, "
             f"{rec.get('wall_time_s', 0) / 60:.1f} min, seed {rec.get('seed')}, rules "
             f"`{model_rules(Path(spec.model))}` (one training seed: an anecdote, not a "
             "distribution over seeds)"

@@ -507,7 +507,10 @@ def _run_on_ray(config: SweepConfig, todo: list[RunSpec], runs_dir: Path, sweep_
                 spec = queue.pop(0)
                 pending[task.remote(spec, str(runs_dir))] = spec
                 print(f"start {spec.name}", flush=True)
-            ready, _ = ray.wait(list(pending), num_returns=1)
+            # Wait in short slices: a signal reaches Python only between calls into Ray.
+            ready: list[Any] = []
+            while not ready:
+                ready, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
             spec = pending.pop(ready[0])
             try:
                 done = ray.get(ready[0])

@@ -93,8 +93,9 @@ ThrowArmMatch-v0:
   # The learned adaptive policy: an MLP over the match's history (agents/match.py), trained
   # over a mixture of robots from nominal to hard (one preset drawn per match) so that one
   # policy serves every robot. Each step is a whole throw; a match is 5 of them. gamma 0.5:
-  # a correction pays on its own throw, and the next throws see where it landed.
-  n_timesteps: 20000
+  # a correction pays on its own throw, and the next throws see where it landed. 10,000
+  # throws (2,000 matches): the budget a five-seed sweep affords on 2 cores in an hour.
+  n_timesteps: 10000
   n_envs: 2
   policy: 'MlpPolicy'
   env_kwargs: {preset: [nominal, realistic, hard]}
