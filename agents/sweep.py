@@ -427,28 +427,42 @@ def run_sweep(config: SweepConfig, argv: Sequence[str] | None = None) -> int:
     )
     write_atomically(manifest, json.dumps(history, indent=1))
     with _lock(sweep_dir):
-        todo = []
-        for spec in runs:
-            folder = runs_dir / spec.name
-            if (folder / "done.json").is_file():
-                _check_same(spec, json.loads((folder / "done.json").read_text()), folder)
-                missing = missing_conditions(folder)
-                if not missing:
-                    print(f"skip {spec.name}: finished", flush=True)
-                    continue
-                print(f"evaluate {spec.name} in the conditions it lacks: {missing}", flush=True)
-            if folder.exists() and METHODS[spec.method].trained and _trained(folder):
-                print(f"evaluate {spec.name}: its training had finished", flush=True)
-            elif folder.exists():
-                stamp = time.strftime("%Y%m%d-%H%M%S")
-                aside = folder.with_name(f"{spec.name}.incomplete-{stamp}")
-                shutil.move(str(folder), str(aside))
-                print(f"moved the unfinished {spec.name} aside to {aside.name}", flush=True)
-            todo.append(spec)
+        todo = runs_to_do(runs, runs_dir)
         if not todo:
             print(f"every run of {sweep_dir} is finished")
             return 0
         return _run_on_ray(config, todo, runs_dir, sweep_dir)
+
+
+def runs_to_do(runs: Sequence[RunSpec], runs_dir: Path) -> list[RunSpec]:
+    """The runs still to do, after tidying ``runs_dir``: a finished run is skipped (or, if it
+    lacks a condition, kept for that condition only), a finished training is kept for its
+    evaluation, and any other half-made run folder is moved aside. Prints one line per run.
+
+    Raises:
+        ValueError: for a finished run made with other settings.
+    """
+    todo = []
+    for spec in runs:
+        folder = runs_dir / spec.name
+        if (folder / "done.json").is_file():
+            _check_same(spec, json.loads((folder / "done.json").read_text()), folder)
+            missing = missing_conditions(folder)
+            if missing:
+                print(f"evaluate {spec.name} in the conditions it lacks: {missing}", flush=True)
+                todo.append(spec)
+            else:
+                print(f"skip {spec.name}: finished", flush=True)
+            continue
+        if folder.exists() and METHODS[spec.method].trained and _trained(folder):
+            print(f"evaluate {spec.name}: its training had finished", flush=True)
+        elif folder.exists():
+            stamp = time.strftime("%Y%m%d-%H%M%S")
+            aside = folder.with_name(f"{spec.name}.incomplete-{stamp}")
+            shutil.move(str(folder), str(aside))
+            print(f"moved the unfinished {spec.name} aside to {aside.name}", flush=True)
+        todo.append(spec)
+    return todo
 
 
 def _check_same(spec: RunSpec, done: dict[str, Any], folder: Path) -> None:

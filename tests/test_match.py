@@ -17,7 +17,15 @@ from gymnasium.utils.env_checker import check_env, data_equivalence
 import agents  # noqa: F401
 from agents.adaptive import NewtonAdaptivePolicy
 from agents.match import OFFSET_SCALE, ThrowArmMatchEnv, observation_names, widened
-from agents.sweep import CONDITIONS, RunSpec, SweepConfig, missing_conditions, plan_runs, run_one
+from agents.sweep import (
+    CONDITIONS,
+    RunSpec,
+    SweepConfig,
+    missing_conditions,
+    plan_runs,
+    run_one,
+    runs_to_do,
+)
 
 
 def _names(env):
@@ -139,7 +147,13 @@ def test_a_sweep_on_local_ray_resumes_without_redoing_a_finished_run(tmp_path):
     runs = tmp_path / "tiny" / "runs"
     first, second = runs / "static_release__s0", runs / "static_release__s1"
     proc = subprocess.Popen(
-        command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        command,
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        # a background job inherits SIGINT ignored, and Python then never raises Ctrl-C
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         deadline = time.time() + 300
@@ -181,6 +195,8 @@ def test_a_finished_run_is_evaluated_only_in_a_condition_it_lacks(tmp_path):
     kept = {name: v for name, v in evaluation.items() if name != dropped}
     (folder / "evaluation.json").write_text(json.dumps(kept))
     assert missing_conditions(folder) == [dropped]
+    assert runs_to_do([spec], tmp_path) == [spec]
+    assert folder.is_dir() and not list(tmp_path.glob("*.incomplete-*"))  # not moved aside
 
     again = run_one(spec, str(tmp_path))
     after = json.loads((folder / "evaluation.json").read_text())
@@ -189,3 +205,4 @@ def test_a_finished_run_is_evaluated_only_in_a_condition_it_lacks(tmp_path):
     assert again["added"][0]["conditions"] == [dropped]
     assert again["spec"] == first["spec"] and again["train_seconds"] == first["train_seconds"]
     assert missing_conditions(folder) == []
+    assert runs_to_do([spec], tmp_path) == []
