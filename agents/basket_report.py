@@ -18,7 +18,14 @@ from typing import cast
 
 import numpy as np
 
-from agents.evaluation import PolicySpec, eval_seeds, evaluate_grid, model_record, write_report
+from agents.evaluation import (
+    MODEL_TASKS,
+    PolicySpec,
+    eval_seeds,
+    evaluate_grid,
+    model_record,
+    write_report,
+)
 from agents.reporting import Provenance, markdown_table, write_atomically
 from baselines.evaluation import Throw, wilson_interval
 from throw_env import basket, validation
@@ -155,6 +162,9 @@ def basket_report(
     ``out_dir`` (if given). Returns the markdown."""
     episodes = validation.integer("episodes", episodes, minimum=1)
     trained = [PolicySpec.trained(Path(p)) for p in models]
+    for spec in trained:
+        if MODEL_TASKS[spec.env_id] != "basket":
+            raise ValueError(f"{spec.model} is not a basket model: evaluate it with evaluate.py")
     seeds = eval_seeds(episodes)
     t0 = time.time()
     summaries: dict[str, dict[str, dict[str, BasketSummary]]] = {}

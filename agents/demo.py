@@ -25,7 +25,7 @@ import gymnasium as gym
 
 import agents  # noqa: F401  (registers the residual envs)
 from agents.basket_report import BasketSummary, baseline_specs
-from agents.evaluation import PolicySpec, evaluate_grid
+from agents.evaluation import PolicySpec, evaluate_grid, models_for
 from agents.reporting import ROOT, markdown_table
 from agents.training import MODELS_DIR
 from baselines.evaluation import Summary, rollout
@@ -136,9 +136,9 @@ def run_demo(config: DemoConfig) -> int:
     rows = baseline_throws(config.record)
     print(markdown_table(["preset", "target (m)", "landing (m)", "error (mm)", "hit"], rows))
 
-    paths = sorted(MODELS_DIR.glob("*.zip")) if config.models is None else list(config.models)
-    basket_models = [p for p in paths if p.name.startswith("ThrowArmBasket")]
-    paths = [p for p in paths if p not in basket_models]
+    given = sorted(MODELS_DIR.glob("*.zip")) if config.models is None else list(config.models)
+    basket_models = models_for("basket", given)  # (match models are the match sweep's)
+    paths = models_for("throw", given)
     policies = [PolicySpec.baseline("joint")]
     for path in paths:
         try:

@@ -36,6 +36,17 @@ _KIND = {
     "ThrowArmBasketReleaseResidual-v0": "per-throw release residual",
     "ThrowArmBasket-v0": "from scratch",
 }
+#: The task of each env whose models throw once per episode (what this module evaluates);
+#: ThrowArmMatch-v0's models throw a match, and the match sweep evaluates them.
+MODEL_TASKS = {env_id: "basket" if "Basket" in env_id else "throw" for env_id in _KIND}
+
+
+def models_for(task: str, paths: Sequence[Path]) -> list[Path]:
+    """The model zips among ``paths`` trained on ``task`` (``"throw"`` or ``"basket"``), one
+    throw per episode: what the point-target and the basket reports take by default."""
+    from agents.models import parse_model_name
+
+    return [p for p in paths if MODEL_TASKS.get(parse_model_name(Path(p))[0]) == task]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,6 +85,11 @@ class PolicySpec:
         from agents.models import load_model, parse_model_name
 
         env_id, algo = parse_model_name(path)
+        if env_id not in _KIND:
+            raise ValueError(
+                f"{path} is a {env_id} model, which throws whole matches: evaluate it with "
+                "scripts/sweep.py (agents.sweep), not per throw"
+            )
         load_model(path, algo)  # fail here, with a clear message, not in a worker
         return cls(f"{_KIND[env_id]} ({algo.upper()})", env_id, model=str(path), algo=algo)
 
@@ -295,6 +311,9 @@ def agents_report(
     validation.integer("ablation_episodes", ablation_episodes, minimum=0)
     policies = [PolicySpec.baseline(c) for c in CONTROLLER_LABELS]
     policies += [PolicySpec.trained(Path(p)) for p in models]
+    for spec in policies:
+        if MODEL_TASKS[spec.env_id] != "throw":
+            raise ValueError(f"{spec.model} is a basket model: evaluate it with evaluate_basket.py")
     records = {spec.model: model_record(Path(spec.model)) for spec in policies if spec.model}
     counts = {name: (episodes if name == "realistic" else ablation_episodes) for name in CONDITIONS}
     t0 = time.time()

@@ -16,7 +16,7 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from agents import cli  # noqa: E402
-from agents.evaluation import agents_report  # noqa: E402
+from agents.evaluation import agents_report, models_for  # noqa: E402
 from agents.reporting import RESULTS_DIR  # noqa: E402
 from agents.training import MODELS_DIR  # noqa: E402
 
@@ -26,7 +26,7 @@ class Args:
     """Compare the analytic baseline with trained agents on the same held-out seeds."""
 
     models: tuple[Path, ...] | None = None
-    """SB3 zips to evaluate (default: every models/*.zip)"""
+    """SB3 zips to evaluate (default: every point-target model in models/)"""
     episodes: int = 200
     """episodes per policy on the realistic preset"""
     ablation_episodes: int = 100
@@ -38,7 +38,8 @@ class Args:
 
 
 def run(args: Args) -> None:
-    models = sorted(MODELS_DIR.glob("*.zip")) if args.models is None else list(args.models)
+    shipped = models_for("throw", sorted(MODELS_DIR.glob("*.zip")))
+    models = shipped if args.models is None else list(args.models)
     print(agents_report(models, args.episodes, args.ablation_episodes, args.workers, args.out))
 
 

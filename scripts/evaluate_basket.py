@@ -16,6 +16,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from agents import cli  # noqa: E402
 from agents.basket_report import basket_report  # noqa: E402
+from agents.evaluation import models_for  # noqa: E402
 from agents.reporting import RESULTS_DIR  # noqa: E402
 from agents.training import MODELS_DIR  # noqa: E402
 
@@ -25,7 +26,7 @@ class Args:
     """The HuroCup basketball report."""
 
     models: tuple[Path, ...] | None = None
-    """basket models to evaluate (default: every models/ThrowArmBasket*.zip)"""
+    """basket models to evaluate (default: every basket model in models/)"""
     episodes: int = 200
     """held-out throws per rule set x preset x policy"""
     workers: int = 2
@@ -35,7 +36,8 @@ class Args:
 
 
 def run(args: Args) -> None:
-    models = sorted(MODELS_DIR.glob("ThrowArmBasket*.zip")) if args.models is None else args.models
+    shipped = models_for("basket", sorted(MODELS_DIR.glob("*.zip")))
+    models = shipped if args.models is None else args.models
     print(basket_report(list(models), args.episodes, args.workers, args.out))
 
 

@@ -8,8 +8,10 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import MODELS
 
 import agents  # noqa: F401
+from agents.evaluation import PolicySpec, agents_report, models_for
 from agents.models import load_model, parse_model_name
 from baselines import dynamics, kinematics
 from baselines.arm_params import ArmParams
@@ -330,6 +332,24 @@ def test_missing_or_corrupt_model_gets_a_clear_error(tmp_path):
         load_model(bad)
     with pytest.raises(ValueError, match="cannot tell what"):
         parse_model_name(tmp_path / "mystery.zip")
+
+
+def test_each_report_takes_only_the_models_of_its_task(tmp_path):
+    names = [
+        "ThrowArmReleaseResidual-v0__sac",
+        "ThrowArmBasketResidual-v0__ppo",
+        "ThrowArmMatch-v0__sac",
+    ]
+    paths = [tmp_path / f"{name}.zip" for name in names]
+    for path in paths:
+        path.write_bytes(b"x")
+    assert models_for("throw", paths) == paths[:1]
+    assert models_for("basket", paths) == paths[1:2]
+    with pytest.raises(ValueError, match="throws whole matches: evaluate it with scripts/sweep.py"):
+        PolicySpec.trained(paths[2])
+    basket = sorted(MODELS.glob("ThrowArmBasket*.zip"))[:1]
+    with pytest.raises(ValueError, match="is a basket model: evaluate it with evaluate_basket.py"):
+        agents_report(basket, episodes=1, ablation_episodes=0, workers=1)
 
 
 # --- The checkers themselves ---------------------------------------------------------------------
