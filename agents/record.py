@@ -82,6 +82,11 @@ def _build(config: RecordConfig) -> tuple[RerunRecorder, gym.Env, Callable[[Any]
         from agents.basket_report import model_rules
 
         env_id, algo = parse_model_name(config.policy)
+        if env_id == "ThrowArmMatch-v0":
+            raise ValueError(
+                f"policy = {config.policy}: a ThrowArmMatch-v0 model decides whole throws from "
+                "a match's history; record the per-throw and per-step models or the baseline"
+            )
         on_basket = env_id.startswith("ThrowArmBasket")
         if on_basket and rules is None:
             rules = model_rules(Path(config.policy))  # the basket it was trained on

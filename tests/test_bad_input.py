@@ -347,6 +347,12 @@ def test_each_report_takes_only_the_models_of_its_task(tmp_path):
     assert models_for("basket", paths) == paths[1:2]
     with pytest.raises(ValueError, match="throws whole matches: evaluate it with scripts/sweep.py"):
         PolicySpec.trained(paths[2])
+    from agents.record import RecordConfig, record
+
+    out = tmp_path / "match.rrd"
+    with pytest.raises(ValueError, match="a ThrowArmMatch-v0 model decides whole throws"):
+        record(RecordConfig(policy=paths[2], out=out))
+    assert not out.exists()
     basket = sorted(MODELS.glob("ThrowArmBasket*.zip"))[:1]
     with pytest.raises(ValueError, match="is a basket model: evaluate it with evaluate_basket.py"):
         agents_report(basket, episodes=1, ablation_episodes=0, workers=1)
