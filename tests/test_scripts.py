@@ -38,12 +38,17 @@ def test_evaluate_baseline_writes_its_table(tmp_path):
 
 
 def test_demo_runs_and_its_recording_verifies(tmp_path):
-    rrd = tmp_path / "demo.rrd"
-    out = run_script("demo.py", "--episodes", "2", "--record", str(rrd), cwd=tmp_path)
+    rrd, basket_rrd = tmp_path / "demo.rrd", tmp_path / "demo_basket.rrd"
+    out = run_script(
+        "demo.py", "--episodes", "2", "--record", str(rrd), "--record-basket", str(basket_rrd),
+        cwd=tmp_path,
+    )  # fmt: skip
     assert out.returncode == 0, out.stderr[-2000:]
     assert "Baseline throws" in out.stdout and "| nominal | (0.30, 0.05) |" in out.stdout
-    verify = rrd_verifies(rrd)
-    assert verify.returncode == 0, verify.stderr
+    assert "| hurocup2015_kid | nominal | 0.310 | swish |" in out.stdout
+    for path in (rrd, basket_rrd):
+        verify = rrd_verifies(path)
+        assert verify.returncode == 0, verify.stderr
 
 
 @pytest.mark.parametrize("model", SHIPPED[:2], ids=[m.stem for m in SHIPPED[:2]])
