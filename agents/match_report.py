@@ -191,8 +191,9 @@ def match_report(sweep_dir: Path, out_dir: Path | None = RESULTS_DIR) -> str:
         "basket: also the share scored); a trained method's cell is the IQM over its training "
         "seeds [95 % stratified-bootstrap CI] (rliable), a baseline's the value over its "
         "matches [95 % bootstrap CI over matches]. The held-out conditions widen every "
-        "realistic range 1.5, 2 and 2.5 times about its nominal value (the supply voltage stops at "
-        "the servo's 10 V minimum); no training used them.",
+        "realistic range 1.5 and 2.5 times about its nominal value (the supply voltage stops at "
+        "the servo's 10 V minimum); no training used them. Widened twice is the `hard` preset "
+        "itself, which the learned adaptive policy trains on: its row is the `hard` row.",
         "",
     ]
     for task, conditions in table.items():

@@ -15,7 +15,9 @@ moved aside to ``{name}.incomplete-{time}`` and the run starts again, so nothing
 interrupted sweep resumes. The report (``agents.match_report``) is built from the saved runs.
 
 Conditions (:data:`CONDITIONS`): the presets, and held-out ones no training used: every
-realistic range widened 1.5, 2 and 2.5 times about its nominal value (``agents.match.widened``).
+realistic range widened 1.5 and 2.5 times about its nominal value (``agents.match.widened``).
+(Widened twice is the ``"hard"`` preset itself, which the learned adaptive policy trains on:
+its row is the hard row.)
 A finished run that lacks a condition (one added to :data:`CONDITIONS` after it ran) is
 evaluated in that condition only when the sweep is run again; its training and the conditions
 it has are kept.
@@ -102,7 +104,6 @@ CONDITIONS: dict[str, tuple[str, float | None]] = {
     "realistic": ("realistic", None),
     "hard": ("hard", None),
     "held-out: realistic x1.5": ("realistic", 1.5),
-    "held-out: realistic x2": ("realistic", 2.0),
     "held-out: realistic x2.5": ("realistic", 2.5),
 }
 

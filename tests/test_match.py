@@ -26,6 +26,7 @@ from agents.sweep import (
     run_one,
     runs_to_do,
 )
+from throw_env.perturbations import PRESETS
 
 
 def _names(env):
@@ -118,6 +119,9 @@ def test_widened_conditions_stay_physical():
     env = gym.make("ThrowArmMatch-v0", perturbations=ranges)
     env.reset(seed=0)
     env.step(np.zeros(3))
+    # widened twice is the hard preset, a training condition: not held out
+    assert widened(2.0) == PRESETS["hard"]
+    assert all(factor != 2.0 for _, factor in CONDITIONS.values())
 
 
 def test_bad_match_arguments_are_refused():
@@ -191,7 +195,7 @@ def test_a_finished_run_is_evaluated_only_in_a_condition_it_lacks(tmp_path):
     folder = tmp_path / spec.name
     evaluation = json.loads((folder / "evaluation.json").read_text())
     assert list(evaluation) == list(CONDITIONS)
-    dropped = "held-out: realistic x2"
+    dropped = "held-out: realistic x1.5"
     kept = {name: v for name, v in evaluation.items() if name != dropped}
     (folder / "evaluation.json").write_text(json.dumps(kept))
     assert missing_conditions(folder) == [dropped]
