@@ -9,6 +9,9 @@ basketball.
 3. HuroCup basketball (ThrowArmBasket-v0): the drag-aware baseline shoots into each rule set's
    basket (recorded to Rerun, bounces included), then the drag-free and drag-aware baselines
    and the shipped basket residuals shoot on the same held-out realistic episodes.
+4. Matches (ThrowArmMatch-v0): one realistic robot throws five times; the static baseline, the
+   classical adaptive policy and the shipped learned adaptive policy play the same held-out
+   matches (the match sweep's evaluation, ``agents.sweep.evaluate_run``).
 """
 
 from __future__ import annotations
@@ -26,11 +29,12 @@ import gymnasium as gym
 import agents  # noqa: F401  (registers the residual envs)
 from agents.basket_report import BasketSummary, baseline_specs
 from agents.evaluation import PolicySpec, evaluate_grid, models_for
+from agents.models import parse_model_name
 from agents.reporting import ROOT, markdown_table
 from agents.training import MODELS_DIR
 from baselines.evaluation import Summary, rollout
 from baselines.policy import AnalyticThrowPolicy
-from throw_env import basket
+from throw_env import basket, validation
 from throw_env.perturbations import Condition
 from throw_env.recording import RerunRecorder
 from throw_env.throw_arm_basket_v0 import BASKET_DISTANCE_RANGES
@@ -53,6 +57,8 @@ class DemoConfig:
     """SB3 zips to compare (default: every models/*.zip)"""
     workers: int = 2
     """worker processes for the comparison"""
+    matches: int = 8
+    """held-out realistic matches per policy in the match comparison"""
 
 
 def _reference_of(policy: AnalyticThrowPolicy) -> Callable[[Any], dict[str, float]]:
@@ -129,15 +135,43 @@ def basket_comparison(episodes: int, workers: int, models: list[Path]) -> list[l
     return rows
 
 
+def match_comparison(matches: int, models: list[Path]) -> list[list[str]]:
+    """The static baseline, the classical adaptive policy and each match model (SB3 zips
+    trained on ThrowArmMatch-v0) in ``matches`` realistic matches: table rows of the median
+    error of the first throw and of the later ones, mm."""
+    import numpy as np
+
+    from agents.sweep import METHODS, evaluate_run
+
+    entries: list[tuple[str, str, Path | None]] = [
+        ("static baseline", "static_baseline", None),
+        ("classical adaptive (Newton)", "newton_adaptive", None),
+    ]
+    entries += [(path.name, "learned_adaptive", path) for path in models]
+    rows = []
+    for name, method, path in entries:
+        run = evaluate_run(METHODS[method], path, matches, 5, ["realistic"])
+        errors = np.array(run["realistic"]["error"]) * 1000
+        rows.append([name, f"{np.median(errors[:, 0]):.2f}", f"{np.median(errors[:, 1:]):.2f}"])
+    return rows
+
+
 def run_demo(config: DemoConfig) -> int:
-    """Print both tables; returns the exit code (1 if the baseline's errors are not finite)."""
+    """Print the tables; returns the exit code (1 if the baseline's errors are not finite).
+
+    Raises:
+        ValueError: for a bad count, before anything runs.
+    """
+    for name in ("episodes", "matches", "workers"):
+        validation.integer(name, getattr(config, name), minimum=1)
     t0 = time.time()
     print("Baseline throws (joint-space feedback linearization, planned from the target):\n")
     rows = baseline_throws(config.record)
     print(markdown_table(["preset", "target (m)", "landing (m)", "error (mm)", "hit"], rows))
 
     given = sorted(MODELS_DIR.glob("*.zip")) if config.models is None else list(config.models)
-    basket_models = models_for("basket", given)  # (match models are the match sweep's)
+    basket_models = models_for("basket", given)
+    match_models = [p for p in given if parse_model_name(p)[0] == "ThrowArmMatch-v0"]
     paths = models_for("throw", given)
     policies = [PolicySpec.baseline("joint")]
     for path in paths:
@@ -173,6 +207,12 @@ def run_demo(config: DemoConfig) -> int:
         "per policy (same seeds):\n"
     )
     print(markdown_table(["policy", "scored [95 % CI]", "median abs offset (mm)"], rows))
+    rows = match_comparison(config.matches, match_models)
+    print(
+        f"\nMatches: one realistic robot throws 5 times, {config.matches} held-out matches per "
+        "policy (the same robots and targets); median landing error:\n"
+    )
+    print(markdown_table(["policy", "throw 1 (mm)", "throws 2-5 (mm)"], rows))
     for recording in (config.record, config.record_basket):
         if recording is not None:
             print(

@@ -40,12 +40,14 @@ def test_evaluate_baseline_writes_its_table(tmp_path):
 def test_demo_runs_and_its_recording_verifies(tmp_path):
     rrd, basket_rrd = tmp_path / "demo.rrd", tmp_path / "demo_basket.rrd"
     out = run_script(
-        "demo.py", "--episodes", "2", "--record", str(rrd), "--record-basket", str(basket_rrd),
-        cwd=tmp_path,
+        "demo.py", "--episodes", "2", "--matches", "1", "--record", str(rrd),
+        "--record-basket", str(basket_rrd), cwd=tmp_path,
     )  # fmt: skip
     assert out.returncode == 0, out.stderr[-2000:]
     assert "Baseline throws" in out.stdout and "| nominal | (0.30, 0.05) |" in out.stdout
     assert "| hurocup2015_kid | nominal | 0.310 | swish |" in out.stdout
+    assert "| classical adaptive (Newton) |" in out.stdout
+    assert "| ThrowArmMatch-v0__sac.zip |" in out.stdout
     for path in (rrd, basket_rrd):
         verify = rrd_verifies(path)
         assert verify.returncode == 0, verify.stderr
