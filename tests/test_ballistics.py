@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from throw_env.ballistics import descending_crossing, hermite
+from throw_env.ballistics import descending_crossing, free_flight_crossing, hermite
 
 G = 9.81
 
@@ -71,3 +71,12 @@ def test_the_hermite_curve_meets_both_samples_with_their_slopes():
         assert slope / h == pytest.approx(v, rel=1e-6)
     assert math.isfinite(hermite(p0, v0, p1, v1, h, 0.5))
     assert np.isclose(hermite(1.0, 0.0, 1.0, 0.0, h, 0.37), 1.0)
+
+
+def test_free_flight_crossing_is_the_parabolas_later_root():
+    g = 9.81
+    x, t = free_flight_crossing((0.2, 0.5, 1.5, 2.0), 0.4, g)
+    assert 0.5 + 2.0 * t - g * t * t / 2 == pytest.approx(0.4, abs=1e-12)
+    assert t > 2.0 / g  # after the apex: coming down
+    assert x == pytest.approx(0.2 + 1.5 * t)
+    assert free_flight_crossing((0.0, 0.1, 1.0, 0.5), 0.2, g) is None  # never that high

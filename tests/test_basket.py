@@ -65,9 +65,15 @@ def test_a_ball_that_hits_the_rim_and_drops_in_is_rim_in(env):
 
 
 def test_a_ball_dropped_on_the_rims_outer_half_bounces_out(env):
-    physics = _drop(env, -(env.physics.hoop_radius + 2 * env.physics.rim_tube_radius + 0.008))
+    offset = -(env.physics.hoop_radius + 2 * env.physics.rim_tube_radius + 0.008)
+    physics = _drop(env, offset)
     assert physics.events.touched("rim") and physics.events.scored_at is None
     assert basket.classify(physics.events, True, physics.hoop[0]) == "rim_out"
+    # the offset is where it was falling (straight down), not where the bounce sent it
+    crossing = physics.events.crossing
+    assert crossing.point[1] == physics.hoop[1]
+    assert crossing.point[0] - physics.hoop[0] == pytest.approx(offset, abs=1e-6)
+    assert abs(physics._path_p[-1][0] - physics.hoop[0] - offset) > 0.005  # it did bounce away
 
 
 def test_the_ball_bounces_as_the_ittf_says():
@@ -157,7 +163,17 @@ def test_the_final_info_agrees_with_the_simulated_path():
             k = below[0]
             s = (points[k, 1] - hz) / (points[k, 1] - points[k + 1, 1])
             x_cross = points[k, 0] + s * (points[k + 1, 0] - points[k, 0])
-            assert info["offset"] == pytest.approx(x_cross - hx, abs=2e-4)  # 1 ms chords
+            hits = [t for t, kind in info["touches"] if kind in ("rim", "backboard")]
+            if hits and hits[0] <= times[k + 1]:  # a touch first: its free flight from before
+                j = int(np.searchsorted(times, hits[0])) - 1
+                dt = times[j] - times[j - 1]
+                g = 9.81
+                vx, vz = (points[j] - points[j - 1]) / dt + (0.0, -g * dt / 2)
+                z = points[j, 1]
+                t = (vz + math.sqrt(vz * vz + 2 * g * (z - hz))) / g
+                x_cross = points[j, 0] + vx * t
+                seen.add("touched first")
+            assert info["offset"] == pytest.approx(x_cross - hx, abs=3e-4)  # 1 ms chords
             end_x, end_z = points[-1]
             if info["scored"]:
                 assert abs(end_x - hx) < env.unwrapped.physics.hoop_radius and end_z < hz - r
@@ -167,7 +183,7 @@ def test_the_final_info_agrees_with_the_simulated_path():
             assert info["outcome"] in basket.OUTCOMES
             assert info["is_success"] == info["scored"]
             assert info["landing_error"] == pytest.approx(abs(info["offset"]), abs=1e-9)
-        assert "swish" in seen
+        assert "swish" in seen and "touched first" in seen
 
 
 def test_points_follow_the_zone_the_throw_is_taken_from():

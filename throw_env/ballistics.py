@@ -90,3 +90,19 @@ def descending_crossing(
                 s = 0.5 * (lo + hi)
                 return Crossing(level=level, fraction=s, x=hermite(x0, vx0, x1, vx1, h, s))
     return None
+
+
+def free_flight_crossing(
+    state: tuple[float, float, float, float], level: float, gravity: float
+) -> tuple[float, float] | None:
+    """Where and when a ball at ``state`` ``(x, z, vx, vz)`` would pass down through ``level``
+    in free flight without drag: ``(x, t)`` with ``t`` in s from ``state``, the later root of
+    ``z + vz t - g t^2 / 2 = level`` (``g = gravity`` > 0, m/s^2); ``None`` if it never
+    reaches that height. Used over the last centimetres before a contact, where drag is
+    negligible."""
+    x, z, vx, vz = state
+    disc = vz * vz + 2.0 * gravity * (z - level)
+    if disc < 0.0:
+        return None
+    t = (vz + disc**0.5) / gravity
+    return x + vx * t, t

@@ -229,8 +229,11 @@ class BasketEvents:
     """What happened to the ball since release (times in s, simulation time).
 
     Attributes:
-        crossing: where the ball's centre first passed down through the rim's plane, or, if it
-            never did, through the floor level (a ball resting on it): the landing.
+        crossing: where the ball's centre first passed down through the rim's plane; if it
+            touched the rim or the backboard first, where its free flight from just before
+            that touch would have (:func:`throw_env.ballistics.free_flight_crossing`), since a
+            bounce can send a ball that was long back out on the short side; if it never came
+            down through the rim's plane, through the floor level (a ball resting on it).
         touches: ``(time, "rim" | "backboard" | "floor")``, each time the ball came into
             contact with one (a contact that lasts several physics steps counts once; the time
             is the end of the physics step in which MuJoCo found it).
@@ -305,6 +308,7 @@ class BasketPhysics(ThrowArmPhysics):
         self.hoop = np.array([0.4, 0.4])  # (x, z) of the rim plane's centre, m
         self.events = BasketEvents()
         self._watched = (0.0, 0.0, 0.0, 0.0)  # the ball's (x, z, vx, vz) at the last check
+        self._gravity = float(-model.opt.gravity[2])  # m/s^2, > 0
 
     def set_hoop(self, hoop: Sequence[float] | np.ndarray) -> None:
         """Put the centre of the rim's plane at ``(x, z)`` (the basket and its marker)."""
@@ -399,6 +403,15 @@ class BasketPhysics(ThrowArmPhysics):
         for kind in sorted(touching - events.touching):
             events.touches.append((t, kind))
         events.touching = touching
+        if events.crossing is None and touching & {"rim", "backboard"}:
+            # It touched the rim or board before coming down through the rim's plane: the
+            # offset is where its flight would have come down (from the last state before the
+            # touch, a few cm above the plane), not where a bounce sends it.
+            would = ballistics.free_flight_crossing(before, float(self.hoop[1]), self._gravity)
+            if would is not None:
+                events.crossing = Landing(
+                    np.array([would[0], float(self.hoop[1])]), t - self._timestep + would[1]
+                )
         r, (hx, hz) = self.ball_radius, self.hoop
         if hz - self.cup_depth < z < hz - r and abs(x - hx) < self.hoop_radius:
             events.scored_at = t

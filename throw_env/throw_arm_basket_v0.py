@@ -51,7 +51,8 @@ class ThrowArmBasketEnv(ThrowArmEnv):
     ## Rewards
     `reward = reward_ctrl + reward_landing + reward_success + reward_no_release`, as in
     ThrowArm-v0, where the landing is where the ball's centre first passes down through the
-    rim's plane (or the floor level, if it never came down through the rim's plane), so
+    rim's plane (or would have, had it not touched the rim or backboard first; or the floor
+    level, if it never came down through the rim's plane), so
     `landing_error` (m) is its distance from the hoop's centre, and `reward_success` is paid
     for a basket.
 
@@ -65,7 +66,8 @@ class ThrowArmBasketEnv(ThrowArmEnv):
     `scored` (bool), `outcome` (one of `throw_env.basket.OUTCOMES`: `swish`, `rim_in`,
     `backboard_in`, `rim_out`, `backboard_out`, `short`, `long`, `no_release`), `points` (by
     the rules' zones, 0 for a miss), `offset` (m, signed: where the ball's centre first came
-    down through the rim's plane, minus the hoop's x, positive long; absent if it never did),
+    down through the rim's plane, or would have if a touch of the rim or backboard had not
+    come first, minus the hoop's x, positive long; absent if it never did),
     `hoop` (the rim plane's centre `(x, z)`, m), `touches` (the
     `(time, "rim" | "backboard" | "floor")` contacts in order) and `zone_points` (what a basket
     from here earns). The step that ends the flight holds `flight`, sampled every physics step
