@@ -63,6 +63,9 @@ def _iqm_interval(values: np.ndarray, seed: int) -> tuple[float, float, float]:
     from rliable import metrics
 
     scores = {"m": values.reshape(-1, 1)}
+    # arch (under rliable) draws from NumPy's global generator despite random_state: seed it
+    # too, or the interval's ends move between runs of the report
+    np.random.seed(seed)  # noqa: NPY002  (the global generator is what arch reads)
     point, interval = rly.get_interval_estimates(
         scores,
         lambda x: np.array([metrics.aggregate_iqm(x)]),

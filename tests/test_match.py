@@ -11,7 +11,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import SCRIPTS
+from conftest import ROOT, SCRIPTS
 from gymnasium.utils.env_checker import check_env, data_equivalence
 
 import agents  # noqa: F401
@@ -210,3 +210,22 @@ def test_a_finished_run_is_evaluated_only_in_a_condition_it_lacks(tmp_path):
     assert again["spec"] == first["spec"] and again["train_seconds"] == first["train_seconds"]
     assert missing_conditions(folder) == []
     assert runs_to_do([spec], tmp_path) == []
+
+
+def test_the_match_report_from_the_shipped_sweep_is_reproducible(tmp_path, monkeypatch):
+    """The published report's sweep (sweeps/match: every run's settings and throws) rebuilds to
+    the same tables twice, with five training seeds per learned method (fewer bootstrap
+    resamples than the published report, to keep the test short)."""
+    from agents import match_report as report
+
+    monkeypatch.setattr(report, "REPS", 100)
+    match_report = report.match_report
+
+    sweep = ROOT / "sweeps" / "match"
+    first = match_report(sweep, tmp_path / "a")
+    second = match_report(sweep, tmp_path / "b")
+    strip = lambda text: [line for line in text.splitlines() if not line.startswith("Made by")]  # noqa: E731
+    assert strip(first) == strip(second)
+    assert "| learned adaptive (SAC, MLP over the history) | 5 |" in first
+    assert "### held-out: realistic x2.5" in first and "realistic x2 " not in first
+    assert (tmp_path / "a" / "match_profile_throw.png").stat().st_size > 0
