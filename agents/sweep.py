@@ -308,33 +308,45 @@ def evaluate_run(
     import gymnasium as gym
 
     from agents.match import widened
+    from agents.models import load_model
 
+    model = None
+    if method.trained:  # loaded once for every condition
+        assert model_path is not None
+        model = load_model(model_path, method.algo)
+    # a per-step residual throws in its own env (the match's robot passed at each reset)
+    residual_env = gym.make(method.env, preset="nominal") if method.kind == "torque" else None
     out: dict[str, Any] = {}
-    for condition in CONDITIONS if conditions is None else conditions:
-        preset, factor = CONDITIONS[condition]
-        overrides = None if factor is None else widened(factor, method.task)
-        kwargs: dict[str, Any] = {"task": method.task, "preset": preset, "throws": throws}
-        if overrides is not None:
-            kwargs["perturbations"] = overrides
-        env = gym.make("ThrowArmMatch-v0", **kwargs)
-        play = _player(method, model_path, env)
-        rows = [play(EVAL_MATCH_SEED + k) for k in range(matches)]
-        env.close()
-        out[condition] = {"error": [[e for e, _ in row] for row in rows]}
-        if method.task == "basket":
-            out[condition]["scored"] = [[s for _, s in row] for row in rows]
+    try:
+        for condition in CONDITIONS if conditions is None else conditions:
+            preset, factor = CONDITIONS[condition]
+            overrides = None if factor is None else widened(factor, method.task)
+            kwargs: dict[str, Any] = {"task": method.task, "preset": preset, "throws": throws}
+            if overrides is not None:
+                kwargs["perturbations"] = overrides
+            env = gym.make("ThrowArmMatch-v0", **kwargs)
+            play = _player(method, model, env, residual_env)
+            rows = [play(EVAL_MATCH_SEED + k) for k in range(matches)]
+            env.close()
+            out[condition] = {"error": [[e for e, _ in row] for row in rows]}
+            if method.task == "basket":
+                out[condition]["scored"] = [[s for _, s in row] for row in rows]
+    finally:
+        if residual_env is not None:
+            residual_env.close()
     return out
 
 
 Match = list[tuple[float, bool]]  # (landing error m, scored) per throw
 
 
-def _player(method: Method, model_path: Path | None, env: Any) -> Callable[[int], Match]:
-    """``seed -> one match's throws`` for a method in the match env ``env``."""
+def _player(method: Method, model: Any, env: Any, residual_env: Any) -> Callable[[int], Match]:
+    """``seed -> one match's throws`` for a method (with its loaded ``model``, if trained) in
+    the match env ``env``; a per-step residual throws in ``residual_env``."""
     import numpy as np
 
     if method.kind == "torque":
-        return _torque_player(method, model_path, env)
+        return _torque_player(model, env, residual_env)
     act: Callable[[Any], Any]
     if method.kind == "static":
         act = lambda obs: np.zeros(3, dtype=np.float32)  # noqa: E731
@@ -343,10 +355,6 @@ def _player(method: Method, model_path: Path | None, env: Any) -> Callable[[int]
 
         act = NewtonAdaptivePolicy(env)
     else:
-        from agents.models import load_model
-
-        assert model_path is not None
-        model = load_model(model_path, method.algo)
         if method.kind == "release":  # a static residual sees only the throw's context
             act = lambda obs: model.predict(obs[:4], deterministic=True)[0]  # noqa: E731
         else:
@@ -364,19 +372,10 @@ def _player(method: Method, model_path: Path | None, env: Any) -> Callable[[int]
     return play
 
 
-def _torque_player(
-    method: Method, model_path: Path | None, match_env: Any
-) -> Callable[[int], Match]:
+def _torque_player(model: Any, match_env: Any, env: Any) -> Callable[[int], Match]:
     """A static per-step residual's matches: the match env's robot and targets (read from a
-    zero-correction match with the same seed), each throw in the residual's own env."""
-    import gymnasium as gym
+    zero-correction match with the same seed), each throw in the residual's own env ``env``."""
     import numpy as np
-
-    from agents.models import load_model
-
-    assert model_path is not None
-    model = load_model(model_path, method.algo)
-    env = gym.make(method.env, preset="nominal")
 
     def play(seed: int) -> Match:
         obs, _ = match_env.reset(seed=seed)
