@@ -21,10 +21,11 @@ from baselines.controllers import (
     CartesianFeedbackLinearization,
     JointFeedbackLinearization,
 )
+from baselines.dynamics import inverse_dynamics_batch
 from baselines.planning import ReleaseCorrection, ThrowPlan, ThrowPlanner, physics_of
 from throw_env import validation
 from throw_env.errors import ConfigError
-from throw_env.servo import clip_torque_pair
+from throw_env.servo import available_torque, clip_torque_pair
 from throw_env.throw_arm_v0 import OBSERVATION_NAMES
 
 Controller = Literal["joint", "cartesian"]
@@ -254,9 +255,11 @@ class AnalyticThrowPolicy:
         if len(self._episodes) != len(batch):
             self._episodes = [None] * len(batch)
         starts = np.zeros(len(batch), bool) if episode_start is None else np.asarray(episode_start)
-        actions = np.stack(
-            [self._act(k, row, bool(starts.reshape(-1)[k])) for k, row in enumerate(batch)]
-        )
+        starts = starts.reshape(-1).astype(bool)
+        if len(batch) > 1 and self._cartesian is None:
+            actions = self._act_batch(batch, starts)
+        else:
+            actions = np.stack([self._act(k, row, bool(starts[k])) for k, row in enumerate(batch)])
         return (actions if obs.ndim == 2 else actions[0]), None
 
     def reset(self) -> None:
@@ -365,6 +368,35 @@ class AnalyticThrowPolicy:
                 f"{target.tolist()} to {obs[_TARGET].tolist()}: reset the env to throw again"
             )
         return episode
+
+    def _act_batch(self, batch: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        """:meth:`_act` for every row of ``batch`` (``(n, 12)``) at once, with the joint-space
+        law: the references looked up per env, then the torque, its clip to the servo's limit
+        and the release decision in NumPy (:func:`baselines.dynamics.inverse_dynamics_batch`,
+        the same operations as the per-env path; NumPy's ``cos`` and ``sin`` may differ from
+        ``math``'s in the last bit). Returns float32 ``(n, 3)``."""
+        episodes = [self._episode_for(k, row, bool(starts[k])) for k, row in enumerate(batch)]
+        times = batch[:, _TIME].tolist()
+        references = [self._reference_at(e, t) for e, t in zip(episodes, times, strict=True)]
+        ref = np.array(references, dtype=float)  # (n, 3, 2): q_d, qd_d, qdd_d
+        q_d, qd_d, qdd_d = ref[:, 0], ref[:, 1], ref[:, 2]
+        q, qd = batch[:, _Q], batch[:, _QD]
+        kp, kv = self.controller.kp, self.controller.kv
+        accel = qdd_d + kv * (qd_d - qd) + kp * (q_d - q)
+        tau = inverse_dynamics_batch(self.params, q, qd, accel)
+        low, high = available_torque(qd, self.torque_limit, self.no_load_speed)
+        torque = np.minimum(np.maximum(tau, low), high)
+        clipped = (torque != tau).any(axis=1).tolist()
+        release_times = [e.plan.release_time - 0.5 * self.dt for e in episodes]
+        actions = np.empty((len(batch), 3), dtype=np.float32)
+        actions[:, :2] = torque / self.torque_limit
+        actions[:, 2] = np.where(np.array(times) >= np.array(release_times), 1.0, -1.0)
+        for e, c, t, r in zip(episodes, clipped, torque.tolist(), references, strict=True):
+            e.saturated_steps += c
+            e.last_torque = (t[0], t[1])
+            e.last_reference = r
+            e.steps += 1
+        return actions
 
     def _act(self, k: int, obs: np.ndarray, start: bool) -> np.ndarray:
         """The action (float32, ``(3,)``) for env ``k``'s observation: track the plan, clip to

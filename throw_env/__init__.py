@@ -8,6 +8,7 @@ Importing the package registers ``ThrowArm-v0`` (a tennis ball at a target point
 
     gym.register_envs(throw_env)
     env = gym.make("ThrowArm-v0", preset="realistic")
+    envs = gym.make_vec("ThrowArm-v0", num_envs=64, preset="realistic")  # throw_env.vector
 
 ``gym.make("throw_env:ThrowArm-v0")`` imports it for you (the form subprocess workers need).
 Envs built on top of these (residual learners over a controller, say) belong to the packages
@@ -36,12 +37,21 @@ __all__ = [
 #: Registered horizons, control steps: the default swing of 0.8 s at 250 Hz.
 SWING_STEPS = 200
 
-for _env_id, _entry_point in (
-    ("ThrowArm-v0", "throw_env.throw_arm_v0:ThrowArmEnv"),
-    ("ThrowArmBasket-v0", "throw_env.throw_arm_basket_v0:ThrowArmBasketEnv"),
+for _env_id, _entry_point, _vector_entry_point in (
+    ("ThrowArm-v0", "throw_env.throw_arm_v0:ThrowArmEnv", "throw_env.vector:make_throw_arm"),
+    (
+        "ThrowArmBasket-v0",
+        "throw_env.throw_arm_basket_v0:ThrowArmBasketEnv",
+        "throw_env.vector:make_basket",
+    ),
 ):
     if _env_id not in registry:
-        register(id=_env_id, entry_point=_entry_point, max_episode_steps=SWING_STEPS)
+        register(
+            id=_env_id,
+            entry_point=_entry_point,
+            vector_entry_point=_vector_entry_point,
+            max_episode_steps=SWING_STEPS,
+        )
 
 
 def __getattr__(name: str) -> Any:

@@ -344,6 +344,23 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         time_before = physics.time
         limit = self._torque_limit
         applied = physics.actuate((a1 * limit[0], a2 * limit[1]), release > 0.0, self._step_rng)
+        return self._finish_step(episode, (a1, a2, release), applied, held, time_before)
+
+    def _finish_step(
+        self,
+        episode: Episode,
+        action: tuple[float, float, float],
+        applied: tuple[float, float],
+        held: bool,
+        time_before: float,
+    ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """The rest of :meth:`step` once the physics has been actuated: the episode's
+        bookkeeping, the flight, its end, the reward, the ``info`` and the observation.
+        ``action`` is the clipped action, ``applied`` the torque the joints got (N m), ``held``
+        whether the ball was in the hand before the step and ``time_before`` the time then (s).
+        (:class:`throw_env.vector.ThrowArmVectorEnv` calls it for the steps it does not
+        batch.)"""
+        physics = self.physics
         released_now = held and physics.released
         if held:
             peak = episode.peak_torque
@@ -363,7 +380,7 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         if physics.was_reset(time_before) or not physics.state_is_finite():
             episode.unstable = True
         terminated, truncated = self._episode_end(episode)
-        reward, info = self._get_rew((a1, a2, release), episode, terminated, truncated)
+        reward, info = self._get_rew(action, episode, terminated, truncated)
         if terminated:
             info["flight"] = physics.flight(episode.landing)
         if terminated or truncated:

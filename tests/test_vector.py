@@ -1,0 +1,181 @@
+"""The native vector env (throw_env.vector): arm i is the single env seeded with seed + i, to the
+bit, on every registered id, with perturbations, across autoresets and with threads; and its
+Gymnasium surface (make_vec, spaces, the vector checker's conventions, bad input)."""
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import throw_env
+from baselines.evaluation import play_episode
+from baselines.policy import AnalyticThrowPolicy
+from throw_env.errors import ConfigError
+from throw_env.perturbations import Perturbation
+from throw_env.vector import ThrowArmVectorEnv
+
+gym.register_envs(throw_env)
+
+ENV_IDS = ("ThrowArm-v0", "ThrowArmBasket-v0")
+#: Info entries compared as arrays; the rest (dicts, lists, flights) by their own equality.
+_SKIP = {"flight", "perturbation", "touches"}
+
+
+def _make(env_id: str, num_envs: int, **kwargs: Any) -> ThrowArmVectorEnv:
+    """``gym.make_vec`` of a registered id, checked to be the native vector env."""
+    vec = gym.make_vec(env_id, num_envs=num_envs, **kwargs).unwrapped
+    assert isinstance(vec, ThrowArmVectorEnv)
+    return vec
+
+
+def _roll(vec: Any, policy: AnalyticThrowPolicy, seed: int, steps: int) -> dict[str, list]:
+    """``steps`` vector steps with the baseline (autoresets included), everything recorded."""
+    obs, _ = vec.reset(seed=seed)
+    log: dict[str, list] = {"obs": [obs], "actions": [], "rewards": [], "ends": [], "infos": []}
+    for _ in range(steps):
+        actions, _ = policy.predict(obs)
+        obs, rewards, terminated, truncated, infos = vec.step(actions)
+        for key, value in (
+            ("obs", obs),
+            ("actions", actions),
+            ("rewards", rewards),
+            ("ends", terminated | truncated),
+            ("infos", infos),
+        ):
+            log[key].append(value)
+    return log
+
+
+def _replay_arm(
+    env_id: str, kwargs: dict[str, Any], log: dict[str, list], i: int, seed: int
+) -> int:
+    """Replay arm ``i``'s actions on a single env made by ``gym.make`` and check every step's
+    observation, reward, end and info against the vector env's; returns the resets seen."""
+    env = gym.make(env_id, **kwargs)
+    obs, _ = env.reset(seed=seed + i)
+    np.testing.assert_array_equal(obs, log["obs"][0][i])
+    resets = 0
+    for k, actions in enumerate(log["actions"]):
+        if k > 0 and log["ends"][k - 1][i]:  # next-step autoreset: this step resets arm i
+            obs, info = env.reset()
+            resets += 1
+            assert log["rewards"][k][i] == 0.0 and not log["ends"][k][i]
+            assert log["infos"][k]["target"][i].tolist() == info["target"].tolist()
+        else:
+            obs, reward, terminated, truncated, info = env.step(actions[i])
+            assert reward == log["rewards"][k][i], (i, k)
+            assert (terminated or truncated) == log["ends"][k][i], (i, k)
+            infos = log["infos"][k]
+            for key, value in info.items():
+                assert infos[f"_{key}"][i], (key, i, k)
+                if key in _SKIP:
+                    continue
+                np.testing.assert_array_equal(np.asarray(infos[key][i]), np.asarray(value))
+            if "flight" in info:
+                np.testing.assert_array_equal(infos["flight"][i].points, info["flight"].points)
+            if "perturbation" in info:
+                assert {
+                    name: infos["perturbation"][name][i] for name in info["perturbation"]
+                } == info["perturbation"]
+        np.testing.assert_array_equal(obs, log["obs"][k + 1][i], err_msg=f"arm {i} step {k}")
+    env.close()
+    return resets
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("num_threads", [1, 2])
+def test_each_arm_is_the_single_env_with_its_seed_across_autoresets(
+    env_id: str, num_threads: int
+) -> None:
+    kwargs: dict[str, Any] = {"preset": "hard"}
+    vec = _make(env_id, 4, num_threads=num_threads, **kwargs)
+    policy = AnalyticThrowPolicy(vec.envs[0])
+    log = _roll(vec, policy, seed=7, steps=400)  # two throws and more per arm
+    vec.close()
+    resets = [_replay_arm(env_id, kwargs, log, i, seed=7) for i in range(4)]
+    assert min(resets) >= 1  # every arm went through an autoreset
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_the_batched_baseline_throws_as_the_single_baseline(env_id: str) -> None:
+    """The baseline's batched path (NumPy over the arms) against its one-env path, each on its
+    own env: the same landing to 1e-9 m (NumPy's cos and sin may differ in the last bit)."""
+    n, seed = 6, 300
+    vec = _make(env_id, n, preset="realistic")
+    policy = AnalyticThrowPolicy(vec.envs[0])
+    obs, _ = vec.reset(seed=seed)
+    finals: dict[int, dict[str, Any]] = {}
+    while len(finals) < n:
+        actions, _ = policy.predict(obs)
+        obs, _, terminated, truncated, infos = vec.step(actions)
+        for j in np.flatnonzero(terminated | truncated).tolist():
+            finals.setdefault(
+                j, {k: v[j] for k, v in infos.items() if k[0] != "_" and k not in _SKIP}
+            )
+    vec.close()
+    for i in range(n):
+        env = gym.make(env_id, preset="realistic")
+        single = AnalyticThrowPolicy(env)
+        obs, _ = env.reset(seed=seed + i)
+        info = play_episode(env, single, obs).info
+        assert info["release_time"] == finals[i]["release_time"]
+        np.testing.assert_allclose(finals[i]["landing_point"], info["landing_point"], atol=1e-9)
+        if env_id == "ThrowArmBasket-v0":
+            assert finals[i]["outcome"] == info["outcome"]
+
+
+def test_per_arm_reset_options_and_a_reset_mask() -> None:
+    vec = _make("ThrowArm-v0", 3, preset="realistic")
+    ranges = vec.envs[0].perturbation_ranges
+    robots = [Perturbation.sample(ranges, np.random.default_rng(s)) for s in range(3)]
+    targets = np.array([[0.30, 0.10], [0.35, 0.20], [0.40, 0.25]])
+    obs, infos = vec.reset(seed=0, options={"target": targets, "perturbation": robots})
+    np.testing.assert_array_equal(obs[:, 8:10], targets)
+    assert [env.perturbation for env in vec.envs] == robots
+    obs, _ = vec.reset(options={"target": (0.33, 0.15)})  # one target for all
+    np.testing.assert_array_equal(obs[:, 8:10], [[0.33, 0.15]] * 3)
+    before = obs.copy()
+    vec.step(np.zeros((3, 3), np.float32))
+    obs, infos = vec.reset(options={"reset_mask": np.array([False, True, False])})
+    assert infos["_target"].tolist() == [False, True, False]
+    assert obs[0, 10] > 0 and obs[1, 10] == 0.0 and obs[2, 10] > 0  # only arm 1 restarted
+    assert not np.array_equal(obs[0], before[0])
+    basket = gym.make_vec("ThrowArmBasket-v0", num_envs=2)
+    obs, _ = basket.reset(seed=0, options={"basket_distance": [0.32, 0.36]})
+    assert obs[:, 8].tolist() == [0.32, 0.36]
+
+
+def test_spaces_and_the_time_limit_of_make_vec() -> None:
+    vec = _make("ThrowArm-v0", 5)
+    assert vec.observation_space.shape == (5, 12) and vec.action_space.shape == (5, 3)
+    assert vec.single_observation_space == gym.make("ThrowArm-v0").observation_space
+    assert vec.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+    assert vec.max_episode_steps == throw_env.SWING_STEPS
+    obs, _ = vec.reset(seed=1)
+    assert vec.observation_space.contains(obs)
+    with pytest.warns(UserWarning, match="max_episode_steps=200"):
+        gym.make_vec("ThrowArm-v0", num_envs=2, max_episode_steps=10)
+
+
+def test_bad_input_names_the_value() -> None:
+    with pytest.raises(ConfigError, match="num_envs"):
+        gym.make_vec("ThrowArm-v0", num_envs=0)
+    with pytest.raises(ConfigError, match="num_threads = 3 is more than num_envs = 2"):
+        gym.make_vec("ThrowArm-v0", num_envs=2, num_threads=3)
+    with pytest.raises(ConfigError, match="render_mode = 'human'"):
+        gym.make_vec("ThrowArm-v0", num_envs=2, render_mode="human")
+    with pytest.raises(ValueError, match="preset"):
+        gym.make_vec("ThrowArm-v0", num_envs=2, preset="nope")
+    vec = gym.make_vec("ThrowArm-v0", num_envs=2)
+    with pytest.raises(RuntimeError, match="reset"):
+        vec.step(np.zeros((2, 3)))
+    vec.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(3,\): expected \(2, 3\)"):
+        vec.step(np.zeros(3))
+    with pytest.raises(ValueError, match=r"actions\[1\] = \[0.0, nan, 0.0\] is not finite"):
+        vec.step(np.array([[0.0, 0.0, 0.0], [0.0, np.nan, 0.0]]))
+    with pytest.raises(ValueError, match="2 robots for 2 arms|3 robots for 2 arms"):
+        vec.reset(options={"perturbation": [{}, {}, {}]})
+    with pytest.raises(ValueError, match="reset_mask"):
+        vec.reset(options={"reset_mask": [True]})

@@ -1,0 +1,375 @@
+"""Many ThrowArm arms stepped by one call: a native Gymnasium ``VectorEnv``.
+
+``gym.make_vec("ThrowArm-v0", num_envs=64)`` (and the same for ``ThrowArmBasket-v0``) returns a
+:class:`ThrowArmVectorEnv`: ``num_envs`` arms, each with its own MuJoCo model and data (so each
+can be a different robot), advanced together by one ``step`` call. Arm ``i`` *is* the single env
+seeded with ``seed + i``: the vector env holds one single env per arm and runs that env's own
+actuation, flight and episode-end code on it, so the episodes are the single env's to the bit
+(tests hold them equal on every registered id, with perturbations and across autoresets).
+
+What one ``step`` saves over a loop of single-env steps is the per-step Python around the
+physics, which in the single env costs about half as much again as the physics itself
+(``docs/results/bench.md``):
+
+- the actions are checked, clipped and scaled for all arms at once;
+- each arm's step runs only its actuation (``ThrowArmPhysics.actuate``: the servo bus and
+  ``frame_skip`` physics steps) and, for the common step (the ball still in the hand, nothing
+  ending), the observation's arm state; the reward, the ``info`` and the rest of the
+  observation are computed for all arms at once in NumPy;
+- a step in which something happens (the grip opens, the ball flies, the swing times out, the
+  simulation blows up) is finished by the single env's own code
+  (``ThrowArmEnv._finish_step``), one arm at a time;
+- with ``num_threads > 1`` the arms are split among threads: MuJoCo's ``mj_step`` releases
+  Python's GIL, so the physics of different arms runs on different cores.
+
+Autoreset follows Gymnasium's ``AutoresetMode.NEXT_STEP`` (the only mode supported): the step
+after an arm's episode ends resets that arm (its action is ignored; reward 0, not terminated,
+not truncated, and its ``info`` is the reset's). ``max_episode_steps`` truncates as
+``gym.make``'s ``TimeLimit`` does.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from throw_env import validation
+from throw_env.errors import ConfigError
+from throw_env.throw_arm_basket_v0 import ThrowArmBasketEnv
+from throw_env.throw_arm_v0 import _OBS, ACTION_NAMES, ThrowArmEnv
+
+#: Per-arm reset options: the number of dimensions of one arm's value (one more: one per arm).
+#: A ``perturbation`` is one robot (a ``Perturbation`` or a dict), or a list of one per arm.
+_OPTION_NDIM = {"target": 1, "basket_distance": 0}
+#: Step ``info`` keys every step has (``ThrowArmEnv._get_rew``), in the order it writes them.
+_STEP_KEYS = (
+    "reward_ctrl",
+    "reward_landing",
+    "reward_success",
+    "reward_no_release",
+    "released",
+    "sim_time",
+)
+#: The methods the batched common step stands in for: a subclass that overrides one of them
+#: has every step finished by its own code instead.
+_BATCHED_METHODS = ("_get_rew", "_get_obs", "_episode_end")
+
+
+class ThrowArmVectorEnv(VectorEnv):
+    """``num_envs`` arms of one ThrowArm task, stepped together (module docstring).
+
+    Args:
+        num_envs: the number of arms, >= 1.
+        env_class: the single env, :class:`ThrowArmEnv` or a subclass (the basket's).
+        num_threads: threads that step the arms' physics (at most ``num_envs``).
+        max_episode_steps: a step limit per episode, as ``gym.make``'s ``TimeLimit`` (None:
+            only the env's own ends).
+        **kwargs: the single env's keyword arguments, the same for every arm (``render_mode``
+            ``"rgb_array"`` is allowed; ``"human"`` is not).
+
+    Attributes:
+        envs: the arms' single envs, unwrapped (read them; stepping one directly breaks the
+            vector env's bookkeeping).
+
+    Raises:
+        ConfigError: for a bad ``num_envs``, ``num_threads``, ``max_episode_steps`` or
+            ``render_mode``; the single env's own errors for its keyword arguments.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"]}
+
+    def __init__(
+        self,
+        num_envs: int,
+        env_class: type[ThrowArmEnv] = ThrowArmEnv,
+        num_threads: int = 1,
+        max_episode_steps: int | None = None,
+        **kwargs: Any,
+    ):
+        self.num_envs = _positive_int("num_envs", num_envs)
+        num_threads = _positive_int("num_threads", num_threads)
+        if num_threads > self.num_envs:
+            raise ConfigError(
+                f"num_threads = {num_threads} is more than num_envs = {self.num_envs}: each "
+                "thread steps at least one arm"
+            )
+        if max_episode_steps is not None:
+            max_episode_steps = _positive_int("max_episode_steps", max_episode_steps)
+        render_mode = kwargs.get("render_mode")
+        if render_mode not in (None, "rgb_array"):
+            raise ConfigError(
+                f"render_mode = {render_mode!r}: a vector env renders 'rgb_array' frames (one "
+                "per arm) or nothing; watch one arm with the single env instead"
+            )
+        self.envs = [env_class(**kwargs) for _ in range(self.num_envs)]
+        first = self.envs[0]
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": first.metadata["render_fps"]}
+        self.single_observation_space = first.observation_space
+        self.single_action_space = first.action_space
+        self.observation_space = batch_space(first.observation_space, self.num_envs)
+        self.action_space = batch_space(first.action_space, self.num_envs)
+        self.max_episode_steps = max_episode_steps
+        if max_episode_steps is not None and max_episode_steps < first.horizon:
+            warnings.warn(
+                f"{env_class.__name__} episodes last up to {first.horizon} steps with these "
+                f"settings, but max_episode_steps = {max_episode_steps} truncates them: pass "
+                f"max_episode_steps={first.horizon}",
+                stacklevel=2,
+            )
+        self.num_threads = num_threads
+        self._pool = ThreadPoolExecutor(num_threads) if num_threads > 1 else None
+        self._chunks = [list(c) for c in np.array_split(np.arange(self.num_envs), num_threads)]
+        self._batched = all(
+            getattr(env_class, name) is getattr(ThrowArmEnv, name) for name in _BATCHED_METHODS
+        )
+        n = self.num_envs
+        self._torque_limit = np.array([env._torque_limit for env in self.envs])  # (n, 2), N m
+        self._ctrl_cost_weight = first._ctrl_cost_weight
+        self._max_swing_time = first.max_swing_time
+        self._obs_low, self._obs_high = first._obs_low, first._obs_high
+        self._obs = np.zeros((n, len(first._obs_low)))
+        self._targets = np.zeros((n, 2))
+        self._steps = np.zeros(n, dtype=np.int64)
+        self._needs_reset = np.zeros(n, dtype=bool)
+        self._started = False
+        # Per step: the scaled torque commands and release flags, and what each arm's step
+        # returned when its own code finished it (None: the batched common step).
+        self._commands: list[tuple[float, float]] = []
+        self._releases: list[bool] = []
+        self._clipped: np.ndarray = np.zeros((n, len(ACTION_NAMES)))
+        self._finished: list[tuple[np.ndarray, float, bool, bool, dict[str, Any]] | None] = []
+
+    # --- Gymnasium API ----------------------------------------------------------------------
+
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every arm (or those of ``options["reset_mask"]``). ``seed``: an int seeds arm
+        ``i`` with ``seed + i``, a list one seed per arm. Other options are the single env's,
+        each for all arms or one per arm (a ``target`` of shape ``(num_envs, 2)``, a
+        ``basket_distance`` of shape ``(num_envs,)``, a list of ``num_envs`` perturbations)."""
+        n = self.num_envs
+        options = dict(options or {})
+        mask = np.asarray(options.pop("reset_mask", np.ones(n, dtype=bool)))
+        if mask.shape != (n,) or mask.dtype != np.bool_:
+            raise ValueError(
+                f"reset_mask has shape {mask.shape} and dtype {mask.dtype}: expected a bool "
+                f"array of shape ({n},)"
+            )
+        if not self._started and not mask.all():
+            raise ValueError("the first reset must reset every arm: reset_mask must be all True")
+        seeds = _seeds(seed, n)
+        per_arm = [self._options_of(options, i) for i in range(n)]
+        infos: dict[str, Any] = {}
+        for i in np.flatnonzero(mask).tolist():
+            infos = self._add_info(infos, self._reset_arm(i, seeds[i], per_arm[i]), i)
+        self._started = True
+        return self._obs.copy(), infos
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if not self._started:
+            raise RuntimeError("the vector env has not been reset: call reset() first")
+        n = self.num_envs
+        a = self._check_actions(actions)
+        tau = a[:, :2] * self._torque_limit
+        self._commands = list(map(tuple, tau.tolist()))
+        self._releases = (a[:, 2] > 0.0).tolist()
+        self._clipped = a
+        self._finished = [None] * n
+        resetting = self._needs_reset.copy()
+        active = [int(i) for i in np.flatnonzero(~resetting)]
+        if self._pool is None:
+            self._advance(active)
+        else:
+            chunks = [[i for i in chunk if not resetting[i]] for chunk in self._chunks]
+            for future in [self._pool.submit(self._advance, c) for c in chunks if c]:
+                future.result()
+        rewards = -self._ctrl_cost_weight * (a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1])
+        terminated = np.zeros(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        self._steps[~resetting] += 1
+        infos = self._common_infos(rewards, active)
+        # The common step's observation: the arm state each arm wrote, then the rest at once.
+        self._obs[:, _OBS["target_x"]] = self._targets[:, 0]
+        self._obs[:, _OBS["target_z"]] = self._targets[:, 1]
+        self._obs[:, _OBS["time"]] = [env.data.time for env in self.envs]
+        self._obs[:, _OBS["released"]] = 0.0
+        np.clip(self._obs, self._obs_low, self._obs_high, out=self._obs)
+        for i in active:
+            env = self.envs[i]
+            finished = self._finished[i]
+            if finished is None:
+                env._last_obs[:] = self._obs[i]
+                continue
+            obs, rewards[i], terminated[i], truncated[i], info = finished
+            self._obs[i] = obs
+            infos = self._add_info(infos, info, i)
+        if self.max_episode_steps is not None:
+            truncated |= (self._steps >= self.max_episode_steps) & ~resetting
+        for i in np.flatnonzero(resetting).tolist():
+            rewards[i] = 0.0
+            infos = self._add_info(infos, self._reset_arm(i, None, {}), i)
+        self._needs_reset = terminated | truncated
+        return self._obs.copy(), rewards, terminated, truncated, infos
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """One ``rgb_array`` frame per arm (with ``render_mode="rgb_array"``), else None."""
+        if self.render_mode is None:
+            return None
+        return tuple(env.render() for env in self.envs)
+
+    def close(self, **kwargs: Any) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+        for env in self.envs:
+            env.close()
+
+    # --- Internals ---------------------------------------------------------------------------
+
+    def _advance(self, arms: list[int]) -> None:
+        """Step ``arms`` (one thread's share): each arm's actuation, then either the common
+        step's arm state (written into its observation row) or the single env's own finish."""
+        commands, releases, clipped = self._commands, self._releases, self._clipped
+        batched, swing_end = self._batched, self._max_swing_time - 1e-9
+        for i in arms:
+            env = self.envs[i]
+            episode = env._current_episode()
+            physics = env.physics
+            held = not physics.released
+            time_before = physics.time
+            applied = physics.actuate(commands[i], releases[i], env._step_rng)
+            if (
+                batched
+                and held
+                and not physics.released
+                and not physics.was_reset(time_before)
+                and physics.state_is_finite()
+                and physics.time < swing_end
+            ):
+                peak = episode.peak_torque
+                t1, t2 = abs(applied[0]), abs(applied[1])
+                if t1 > peak[0]:
+                    peak[0] = t1
+                if t2 > peak[1]:
+                    peak[1] = t2
+                episode.min_elbow_angle = min(episode.min_elbow_angle, physics.elbow_angle)
+                physics.arm_state(self._obs[i])
+            else:
+                a1, a2, a3 = clipped[i].tolist()
+                self._finished[i] = env._finish_step(
+                    episode, (a1, a2, a3), applied, held, time_before
+                )
+
+    def _common_infos(self, rewards: np.ndarray, active: list[int]) -> dict[str, Any]:
+        """The ``info`` of the common step (``ThrowArmEnv._get_rew``'s keys) for the stepped
+        arms; an arm whose own code finished its step overwrites its entries."""
+        n = self.num_envs
+        mask = np.zeros(n, dtype=bool)
+        mask[active] = True
+        values = {
+            "reward_ctrl": np.where(mask, rewards, 0.0),
+            "reward_landing": np.zeros(n),
+            "reward_success": np.zeros(n),
+            "reward_no_release": np.zeros(n),
+            "released": np.zeros(n, dtype=bool),
+            "sim_time": np.array([env.physics.time for env in self.envs]),
+        }
+        infos: dict[str, Any] = {}
+        for key in _STEP_KEYS:
+            infos[key] = values[key]
+            infos[f"_{key}"] = mask.copy()
+        return infos
+
+    def _reset_arm(self, i: int, seed: int | None, options: dict[str, Any]) -> dict[str, Any]:
+        env = self.envs[i]
+        obs, info = env.reset(seed=seed, options=options or None)
+        self._obs[i] = obs
+        self._targets[i] = env.target
+        self._steps[i] = 0
+        self._needs_reset[i] = False
+        return info
+
+    def _options_of(self, options: dict[str, Any], i: int) -> dict[str, Any]:
+        """Arm ``i``'s share of the vector reset's options."""
+        mine: dict[str, Any] = {}
+        n = self.num_envs
+        for key, value in options.items():
+            if key == "perturbation" and isinstance(value, list | tuple):
+                if len(value) != n:
+                    raise ValueError(
+                        f"reset option 'perturbation' lists {len(value)} robots for {n} arms: "
+                        "give one robot for all, or a list of one per arm"
+                    )
+                mine[key] = value[i]
+            elif key in _OPTION_NDIM and np.ndim(value) == _OPTION_NDIM[key] + 1:
+                if len(value) != n:
+                    raise ValueError(
+                        f"reset option {key!r} has {len(value)} entries for {n} arms: give "
+                        "one value for all, or one per arm"
+                    )
+                mine[key] = value[i]
+            else:
+                mine[key] = value
+        return mine
+
+    def _check_actions(self, actions: Any) -> np.ndarray:
+        """The actions as float64 ``(num_envs, 3)`` clipped to [-1, 1]; ``ValueError`` for a
+        wrong shape or a NaN or infinite entry (naming the arm)."""
+        a = np.asarray(actions, dtype=np.float64)
+        expected = (self.num_envs, len(ACTION_NAMES))
+        if a.shape != expected:
+            raise ValueError(
+                f"actions have shape {a.shape}: expected {expected} = (num_envs, "
+                f"{list(ACTION_NAMES)})"
+            )
+        bad = ~np.isfinite(a).all(axis=1)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(
+                f"actions[{i}] = {a[i].tolist()} is not finite; every entry of "
+                f"{list(ACTION_NAMES)} must be a finite number (values outside [-1, 1] are "
+                "clipped)"
+            )
+        return np.clip(a, -1.0, 1.0)
+
+
+def _positive_int(name: str, value: Any) -> int:
+    try:
+        return validation.integer(name, value, minimum=1)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from exc
+
+
+def _seeds(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
+    """One seed per arm: ``seed + i`` for an int (Gymnasium's convention), a list as given."""
+    if seed is None:
+        return [None] * n
+    if isinstance(seed, int | np.integer):
+        return [int(seed) + i for i in range(n)]
+    seeds = list(seed)
+    if len(seeds) != n:
+        raise ValueError(f"seed lists {len(seeds)} seeds for {n} arms: give one int or {n} seeds")
+    return seeds
+
+
+def make_throw_arm(num_envs: int, **kwargs: Any) -> ThrowArmVectorEnv:
+    """``gym.make_vec("ThrowArm-v0", num_envs, vectorization_mode="vector_entry_point")``."""
+    return ThrowArmVectorEnv(num_envs, ThrowArmEnv, **kwargs)
+
+
+def make_basket(num_envs: int, **kwargs: Any) -> ThrowArmVectorEnv:
+    """``gym.make_vec("ThrowArmBasket-v0", num_envs, vectorization_mode="vector_entry_point")``."""
+    return ThrowArmVectorEnv(num_envs, ThrowArmBasketEnv, **kwargs)
