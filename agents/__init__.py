@@ -35,6 +35,17 @@ ENVS = {
     "ThrowArmMatch-v0": ("agents.match:make_match_env", MAX_THROWS),
 }
 
+#: Env id -> the native vector env's entry point (``gym.make_vec``): agents.vector_residual.
+VECTOR_ENVS = {
+    "ThrowArmReleaseResidual-v0": "agents.vector_residual:make_release_residual",
+    "ThrowArmBasketReleaseResidual-v0": "agents.vector_residual:make_basket_release_residual",
+}
+
 for _env_id, (_entry_point, _steps) in ENVS.items():
     if _env_id not in registry:
-        register(id=_env_id, entry_point=_entry_point, max_episode_steps=_steps)
+        register(
+            id=_env_id,
+            entry_point=_entry_point,
+            vector_entry_point=VECTOR_ENVS.get(_env_id),
+            max_episode_steps=_steps,
+        )

@@ -51,7 +51,15 @@ from agents.reporting import Provenance
 from agents.runs import RunRecord, Status, jsonable
 from agents.shipping import SHIP_DIR, ship
 from agents.signals import signals_raise_interrupt
-from agents.vec_envs import N_ENVS_PER_CPU, close_quietly, make_vec_env, max_n_envs, qualified
+from agents.vec_envs import (
+    N_ENVS_PER_CPU,
+    VECTOR_ENV_IDS,
+    close_quietly,
+    make_native_vec_env,
+    make_vec_env,
+    max_n_envs,
+    qualified,
+)
 from agents.zero_init import zero_init_actor
 from baselines.evaluation import EVAL_SEED_START
 from throw_env import PRESETS, validation
@@ -86,6 +94,9 @@ class TrainConfig:
     """env steps to train for; default: n_timesteps of the hyperparameter file"""
     n_envs: int | None = None
     """parallel env processes; default: n_envs of the hyperparameter file"""
+    vector_envs: int | None = None
+    """arms of the env's native vector env (gym.make_vec) in this process, instead of n_envs
+    env processes: ThrowArm-v0, ThrowArmBasket-v0 and the two release residuals have one"""
     hyperparams: Path | None = None
     """RL Zoo-format YAML; default: the package's agents/hyperparams/{algo}.yml"""
     out_dir: Path = RUNS_DIR
@@ -166,7 +177,10 @@ def _plan(config: TrainConfig) -> _Plan:
         config.n_envs if config.n_envs is not None else int(zoo.get("n_envs", 1)),
         minimum=1,
     )
-    if n_envs > max_n_envs():
+    if config.vector_envs is not None:
+        validation.choice("env (with vector_envs)", config.env, VECTOR_ENV_IDS)
+        n_envs = validation.integer("vector_envs", config.vector_envs, minimum=1)
+    elif n_envs > max_n_envs():
         raise ConfigError(
             f"n_envs = {n_envs}: at most {max_n_envs()} here ({N_ENVS_PER_CPU} env processes "
             f"per CPU, {os.cpu_count()} CPUs)"
@@ -365,9 +379,13 @@ def train(
         start_seed = train_seed_start(config.seed)
         # One env: no worker process. Several: one process each, and the evaluation env of the
         # same kind (SB3 warns when the two kinds differ).
-        subproc = plan.n_envs > 1
-        envs = make_vec_env(config.env, plan.n_envs, start_seed, plan.env_kwargs, subproc)
-        eval_env = make_vec_env(config.env, 1, EVAL_SEED_START, plan.env_kwargs, subproc)
+        if config.vector_envs is not None:
+            envs = make_native_vec_env(config.env, plan.n_envs, start_seed, plan.env_kwargs)
+            eval_env = make_native_vec_env(config.env, 1, EVAL_SEED_START, plan.env_kwargs)
+        else:
+            subproc = plan.n_envs > 1
+            envs = make_vec_env(config.env, plan.n_envs, start_seed, plan.env_kwargs, subproc)
+            eval_env = make_vec_env(config.env, 1, EVAL_SEED_START, plan.env_kwargs, subproc)
         algo_kwargs = dict(plan.algo_kwargs)
         noise = action_noise(plan.zoo, envs.action_space.shape[0])
         if noise is not None:

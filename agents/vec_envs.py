@@ -64,6 +64,37 @@ def make_vec_env(
     return vec
 
 
+#: The env ids with a native vector env (``gym.make_vec``'s ``vector_entry_point``).
+VECTOR_ENV_IDS = (
+    "ThrowArm-v0",
+    "ThrowArmBasket-v0",
+    "ThrowArmReleaseResidual-v0",
+    "ThrowArmBasketReleaseResidual-v0",
+)
+
+
+def make_native_vec_env(
+    env_id: str, num_envs: int, seed: int, env_kwargs: Mapping[str, Any]
+) -> Any:
+    """SB3 VecEnv over the env's native vector env of ``num_envs`` arms in this process
+    (:class:`agents.vector_residual.SB3VecEnv`, under SB3's ``VecMonitor``), arm ``i`` seeded
+    ``seed + i`` as :func:`make_vec_env` seeds its envs."""
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    import agents
+    from agents.vector_residual import SB3VecEnv
+
+    gym.register_envs(agents)
+    vector = gym.make_vec(
+        env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **dict(env_kwargs)
+    )
+    vector.action_space.seed(seed)
+    vec = VecMonitor(SB3VecEnv(vector), info_keywords=MONITOR_KEYWORDS)
+    vec.seed(seed)
+    return vec
+
+
 #: Seconds a closing VecEnv waits for its workers to exit before terminating them.
 CLOSE_TIMEOUT_S = 10.0
 

@@ -256,11 +256,26 @@ class AnalyticThrowPolicy:
             self._episodes = [None] * len(batch)
         starts = np.zeros(len(batch), bool) if episode_start is None else np.asarray(episode_start)
         starts = starts.reshape(-1).astype(bool)
-        if len(batch) > 1 and self._cartesian is None:
-            actions = self._act_batch(batch, starts)
-        else:
-            actions = np.stack([self._act(k, row, bool(starts[k])) for k, row in enumerate(batch)])
+        actions = self.act_batch(batch, range(len(batch)), starts)
         return (actions if obs.ndim == 2 else actions[0]), None
+
+    def act_batch(
+        self, obs: np.ndarray, envs: Sequence[int], starts: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The actions (float32 ``(n, 3)``) for the rows of ``obs`` (``(n, 12)``), which are
+        the observations of envs ``envs`` (indices into the batch :meth:`predict` sizes: a
+        vector env can ask for the arms still throwing only). ``starts``: per row, whether it
+        starts an episode (default: recognised from time 0)."""
+        starts = np.zeros(len(obs), dtype=bool) if starts is None else starts
+        if len(obs) > 1 and self._cartesian is None:
+            return self._act_batch(obs, envs, starts)
+        rows = [self._act(k, row, bool(s)) for k, row, s in zip(envs, obs, starts, strict=True)]
+        return np.stack(rows) if rows else np.zeros((0, 3), dtype=np.float32)
+
+    def resize(self, n_envs: int) -> None:
+        """Track ``n_envs`` envs (forgetting every episode) if it tracks another number."""
+        if len(self._episodes) != n_envs:
+            self._episodes = [None] * n_envs
 
     def reset(self) -> None:
         """Forget every episode (the next call plans again)."""
@@ -369,13 +384,17 @@ class AnalyticThrowPolicy:
             )
         return episode
 
-    def _act_batch(self, batch: np.ndarray, starts: np.ndarray) -> np.ndarray:
-        """:meth:`_act` for every row of ``batch`` (``(n, 12)``) at once, with the joint-space
+    def _act_batch(self, batch: np.ndarray, envs: Sequence[int], starts: np.ndarray) -> np.ndarray:
+        """:meth:`_act` for every row of ``batch`` (``(n, 12)``, the observations of ``envs``)
+        at once, with the joint-space
         law: the references looked up per env, then the torque, its clip to the servo's limit
         and the release decision in NumPy (:func:`baselines.dynamics.inverse_dynamics_batch`,
         the same operations as the per-env path; NumPy's ``cos`` and ``sin`` may differ from
         ``math``'s in the last bit). Returns float32 ``(n, 3)``."""
-        episodes = [self._episode_for(k, row, bool(starts[k])) for k, row in enumerate(batch)]
+        episodes = [
+            self._episode_for(k, row, bool(s))
+            for k, row, s in zip(envs, batch, starts, strict=True)
+        ]
         times = batch[:, _TIME].tolist()
         references = [self._reference_at(e, t) for e, t in zip(episodes, times, strict=True)]
         ref = np.array(references, dtype=float)  # (n, 3, 2): q_d, qd_d, qdd_d

@@ -45,16 +45,19 @@ def _tiny(env: str, algo: str, tmp_path, **kwargs) -> TrainConfig:
 
 
 @pytest.mark.parametrize(
-    "env_id, algo",
+    "env_id, algo, vector_envs",
     [
-        ("ThrowArmReleaseResidual-v0", "sac"),
-        ("ThrowArmResidual-v0", "sac"),
-        ("ThrowArmResidual-v0", "ppo"),
-        ("ThrowArmBasketReleaseResidual-v0", "sac"),
+        ("ThrowArmReleaseResidual-v0", "sac", None),
+        ("ThrowArmReleaseResidual-v0", "sac", 4),  # the native vector env, SB3 through SB3VecEnv
+        ("ThrowArmResidual-v0", "sac", None),
+        ("ThrowArmResidual-v0", "ppo", None),
+        ("ThrowArmBasketReleaseResidual-v0", "sac", None),
     ],
 )
-def test_a_tiny_run_takes_gradient_steps_and_saves_a_loadable_model(env_id, algo, tmp_path):
-    config = _tiny(env_id, algo, tmp_path)
+def test_a_tiny_run_takes_gradient_steps_and_saves_a_loadable_model(
+    env_id, algo, vector_envs, tmp_path
+):
+    config = _tiny(env_id, algo, tmp_path, vector_envs=vector_envs)
     record = train(config, argv=[])
     run = tmp_path / "runs" / os.path.basename(record.run_dir)
     assert config.timesteps is not None
@@ -108,6 +111,11 @@ def test_shipping_keeps_the_model_it_replaces(tmp_path):
         ({"env": "CartPole-v1"}, "env = 'CartPole-v1'; valid"),
         ({"seed": 5000}, "training seeds must stay below 1000"),
         ({"n_envs": 100000}, r"n_envs = 100000: at most \d+ here \(4 env processes per CPU"),
+        ({"vector_envs": 0}, "vector_envs = 0: must be >= 1"),
+        (
+            {"env": "ThrowArmResidual-v0", "vector_envs": 2},
+            r"env \(with vector_envs\) = 'ThrowArmResidual-v0'; valid",
+        ),
         (
             {"env_kwargs": "target_distance_range=[0.3,0.4"},
             r"env_kwargs item 'target_distance_range=\[0.3,0.4': the value is not YAML",

@@ -44,6 +44,8 @@ from throw_env.errors import ConfigError
 from throw_env.throw_arm_basket_v0 import ThrowArmBasketEnv
 from throw_env.throw_arm_v0 import _OBS, ACTION_NAMES, ThrowArmEnv
 
+#: What a single env's ``step`` returns: ``(obs, reward, terminated, truncated, info)``.
+StepResult = tuple[np.ndarray, float, bool, bool, dict[str, Any]]
 #: Per-arm reset options: the number of dimensions of one arm's value (one more: one per arm).
 #: A ``perturbation`` is one robot (a ``Perturbation`` or a dict), or a list of one per arm.
 _OPTION_NDIM = {"target": 1, "basket_distance": 0}
@@ -144,7 +146,7 @@ class ThrowArmVectorEnv(VectorEnv):
         self._commands: list[tuple[float, float]] = []
         self._releases: list[bool] = []
         self._clipped: np.ndarray = np.zeros((n, len(ACTION_NAMES)))
-        self._finished: list[tuple[np.ndarray, float, bool, bool, dict[str, Any]] | None] = []
+        self._finished: list[StepResult | None] = []
 
     # --- Gymnasium API ----------------------------------------------------------------------
 
@@ -182,40 +184,19 @@ class ThrowArmVectorEnv(VectorEnv):
         if not self._started:
             raise RuntimeError("the vector env has not been reset: call reset() first")
         n = self.num_envs
-        a = self._check_actions(actions)
-        tau = a[:, :2] * self._torque_limit
-        self._commands = list(map(tuple, tau.tolist()))
-        self._releases = (a[:, 2] > 0.0).tolist()
-        self._clipped = a
-        self._finished = [None] * n
+        a = self.check_actions(actions)
         resetting = self._needs_reset.copy()
-        active = [int(i) for i in np.flatnonzero(~resetting)]
-        if self._pool is None:
-            self._advance(active)
-        else:
-            chunks = [[i for i in chunk if not resetting[i]] for chunk in self._chunks]
-            for future in [self._pool.submit(self._advance, c) for c in chunks if c]:
-                future.result()
-        rewards = -self._ctrl_cost_weight * (a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1])
+        active = np.flatnonzero(~resetting).tolist()
+        rewards, finished = self.step_arms(a, active)
         terminated = np.zeros(n, dtype=bool)
         truncated = np.zeros(n, dtype=bool)
         self._steps[~resetting] += 1
         infos = self._common_infos(rewards, active)
-        # The common step's observation: the arm state each arm wrote, then the rest at once.
-        self._obs[:, _OBS["target_x"]] = self._targets[:, 0]
-        self._obs[:, _OBS["target_z"]] = self._targets[:, 1]
-        self._obs[:, _OBS["time"]] = [env.data.time for env in self.envs]
-        self._obs[:, _OBS["released"]] = 0.0
-        np.clip(self._obs, self._obs_low, self._obs_high, out=self._obs)
         for i in active:
-            env = self.envs[i]
-            finished = self._finished[i]
-            if finished is None:
-                env._last_obs[:] = self._obs[i]
-                continue
-            obs, rewards[i], terminated[i], truncated[i], info = finished
-            self._obs[i] = obs
-            infos = self._add_info(infos, info, i)
+            result = finished[i]
+            if result is not None:
+                _, rewards[i], terminated[i], truncated[i], info = result
+                infos = self._add_info(infos, info, i)
         if self.max_episode_steps is not None:
             truncated |= (self._steps >= self.max_episode_steps) & ~resetting
         for i in np.flatnonzero(resetting).tolist():
@@ -223,6 +204,63 @@ class ThrowArmVectorEnv(VectorEnv):
             infos = self._add_info(infos, self._reset_arm(i, None, {}), i)
         self._needs_reset = terminated | truncated
         return self._obs.copy(), rewards, terminated, truncated, infos
+
+    def step_arms(
+        self, actions: np.ndarray, arms: Sequence[int]
+    ) -> tuple[np.ndarray, list[StepResult | None]]:
+        """One step of ``arms`` only, without autoreset or a step limit: the layer under
+        :meth:`step`, for vector envs built on this one (a per-throw residual's).
+
+        Args:
+            actions: ``(num_envs, 3)`` actions, already checked (:meth:`check_actions`); the
+                rows of arms not in ``arms`` are ignored.
+            arms: the arms to step, each in an episode that has not ended.
+
+        Returns:
+            ``(rewards, finished)``: the rewards of the common step (the control cost; 0 for an
+            arm not stepped), and per arm the single env's ``(obs, reward, terminated,
+            truncated, info)`` where its own code finished the step (None otherwise: a common
+            step, whose reward is in ``rewards`` and whose ``info`` has only the reward terms).
+            :attr:`observations` holds every stepped arm's new observation.
+        """
+        tau = actions[:, :2] * self._torque_limit
+        self._commands = list(map(tuple, tau.tolist()))
+        self._releases = (actions[:, 2] > 0.0).tolist()
+        self._clipped = actions
+        self._finished = [None] * self.num_envs
+        if self._pool is None:
+            self._advance(list(arms))
+        else:
+            chosen = set(arms)
+            chunks = [[i for i in chunk if i in chosen] for chunk in self._chunks]
+            for future in [self._pool.submit(self._advance, c) for c in chunks if c]:
+                future.result()
+        rewards = -self._ctrl_cost_weight * (
+            actions[:, 0] * actions[:, 0] + actions[:, 1] * actions[:, 1]
+        )
+        stepped = np.zeros(self.num_envs, dtype=bool)
+        stepped[list(arms)] = True
+        rewards[~stepped] = 0.0
+        # The common step's observation: the arm state each arm wrote, then the rest at once.
+        obs = self._obs
+        common = [i for i in arms if self._finished[i] is None]
+        obs[common, _OBS["target_x"]] = self._targets[common, 0]
+        obs[common, _OBS["target_z"]] = self._targets[common, 1]
+        obs[common, _OBS["time"]] = [self.envs[i].data.time for i in common]
+        obs[common, _OBS["released"]] = 0.0
+        obs[common] = np.clip(obs[common], self._obs_low, self._obs_high)
+        for i in common:
+            self.envs[i]._last_obs[:] = obs[i]
+        for i in arms:
+            result = self._finished[i]
+            if result is not None:
+                obs[i] = result[0]
+        return rewards, self._finished
+
+    @property
+    def observations(self) -> np.ndarray:
+        """The arms' current observations, ``(num_envs, 12)`` (a view: copy to keep)."""
+        return self._obs
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """One ``rgb_array`` frame per arm (with ``render_mode="rgb_array"``), else None."""
@@ -325,7 +363,7 @@ class ThrowArmVectorEnv(VectorEnv):
                 mine[key] = value
         return mine
 
-    def _check_actions(self, actions: Any) -> np.ndarray:
+    def check_actions(self, actions: Any) -> np.ndarray:
         """The actions as float64 ``(num_envs, 3)`` clipped to [-1, 1]; ``ValueError`` for a
         wrong shape or a NaN or infinite entry (naming the arm)."""
         a = np.asarray(actions, dtype=np.float64)

@@ -1,0 +1,89 @@
+"""The release residual's native vector env (agents.vector_residual) against the single residual
+env, and the SB3 VecEnv over native vector envs against SB3's own DummyVecEnv."""
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import agents
+from agents.vector_residual import ReleaseResidualVectorEnv, SB3VecEnv
+
+gym.register_envs(agents)
+
+
+@pytest.mark.parametrize(
+    "env_id", ["ThrowArmReleaseResidual-v0", "ThrowArmBasketReleaseResidual-v0"]
+)
+def test_each_arm_throws_as_the_single_residual_env(env_id: str) -> None:
+    n, seed = 4, 50
+    vec = gym.make_vec(env_id, num_envs=n, preset="realistic", num_threads=2)
+    assert isinstance(vec.unwrapped, ReleaseResidualVectorEnv)
+    obs, _ = vec.reset(seed=seed)
+    rng = np.random.default_rng(0)
+    actions = [rng.uniform(-1, 1, (n, 3)), np.zeros((n, 3))]  # a correction, then none
+    steps = [vec.step(a) for a in actions]
+    vec.close()
+    for i in range(n):
+        env = gym.make(env_id, preset="realistic")
+        context, _ = env.reset(seed=seed + i)
+        np.testing.assert_array_equal(context, obs[i])
+        for a, (next_obs, rewards, terminated, truncated, infos) in zip(
+            actions, steps, strict=True
+        ):
+            assert terminated[i] and not truncated[i]
+            last, reward, _, _, info = env.step(a[i])
+            final = infos["final_info"]
+            np.testing.assert_array_equal(last, infos["final_obs"][i])
+            np.testing.assert_allclose(final["landing_point"][i], info["landing_point"], atol=1e-9)
+            assert reward == pytest.approx(rewards[i], abs=1e-9)
+            assert final["inner_steps"][i] == info["inner_steps"]
+            assert final["correction"][i] == info["correction"]
+            if "outcome" in info:
+                assert final["outcome"][i] == info["outcome"]
+            context, _ = env.reset()  # the vector env resets in the same step
+            np.testing.assert_array_equal(context, next_obs[i])
+
+
+def _sb3_steps(venv: Any, actions: np.ndarray) -> list[tuple[Any, ...]]:
+    venv.seed(3)
+    out: list[tuple[Any, ...]] = [(venv.reset(),)]
+    for a in actions:
+        obs, rewards, dones, infos = venv.step(a)
+        ends = [
+            (i, info["terminal_observation"], info["TimeLimit.truncated"])
+            for i, info in enumerate(infos)
+            if dones[i]
+        ]
+        out.append((obs, rewards, dones, ends))
+    return out
+
+
+def test_the_sb3_adapter_steps_as_dummy_vec_env() -> None:
+    """SB3VecEnv over the native ThrowArm-v0 vector env against DummyVecEnv over gym.make envs:
+    the same observations, rewards, dones and terminal observations through several episode
+    ends (SB3's same-step reset from Gymnasium's next-step autoreset)."""
+    n = 3
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-1, 1, (260, n, 3)).astype(np.float32)
+    actions[:, :, 2] = np.where(rng.uniform(size=(260, n)) < 0.05, 1.0, -1.0)  # some releases
+    native = SB3VecEnv(gym.make_vec("ThrowArm-v0", num_envs=n, preset="realistic"))
+    dummy = DummyVecEnv([lambda: gym.make("ThrowArm-v0", preset="realistic")] * n)
+    got, want = _sb3_steps(native, actions), _sb3_steps(dummy, actions)
+    native.close()
+    dummy.close()
+    np.testing.assert_array_equal(got[0][0], want[0][0])
+    ends = 0
+    for (obs, rewards, dones, end), (obs2, rewards2, dones2, end2) in zip(
+        got[1:], want[1:], strict=True
+    ):
+        np.testing.assert_array_equal(obs, obs2)
+        np.testing.assert_array_equal(rewards, rewards2)
+        np.testing.assert_array_equal(dones, dones2)
+        assert [(i, t) for i, _, t in end] == [(i, t) for i, _, t in end2]
+        for (_, terminal, _), (_, terminal2, _) in zip(end, end2, strict=True):
+            np.testing.assert_array_equal(terminal, terminal2)
+        ends += len(end)
+    assert ends >= 2 * n  # every arm finished episodes on the way
