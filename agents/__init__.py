@@ -39,6 +39,7 @@ ENVS = {
 VECTOR_ENVS = {
     "ThrowArmReleaseResidual-v0": "agents.vector_residual:make_release_residual",
     "ThrowArmBasketReleaseResidual-v0": "agents.vector_residual:make_basket_release_residual",
+    "ThrowArmMatch-v0": "agents.vector_residual:make_match",
 }
 
 for _env_id, (_entry_point, _steps) in ENVS.items():

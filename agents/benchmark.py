@@ -16,6 +16,12 @@ What is measured (a *control step* is one env step: ``frame_skip`` physics steps
 - ``recording``: the closed loop with ``RerunRecorder`` around the env.
 - ``training``: env steps/s while SB3's SAC trains the per-throw residual with 1 and with 2
   subprocess workers, and the share of that wall time spent in gradient updates.
+- ``vector``: whole baseline throws through the native vector env (``throw_env.vector``, the
+  baseline's batched path) with one and two threads, and the same throws as raw physics.
+- ``release_vector``: release residual throws through its native vector env against the single
+  env in two ``SubprocVecEnv`` workers; ``vector_training``: SAC env steps/s on each, with the
+  same gradient steps per env step.
+- once, after the rounds: the memory of a process holding ``memory_envs`` arms.
 """
 
 from __future__ import annotations
@@ -38,6 +44,7 @@ import numpy as np
 import agents
 from agents.files import check_writable
 from agents.reporting import Provenance, markdown_table
+from agents.vec_envs import close_quietly, make_vec_env
 from baselines.evaluation import play_episode
 from baselines.policy import AnalyticThrowPolicy
 from throw_env import validation
@@ -64,6 +71,12 @@ class BenchConfig:
     """throws per worker process per round"""
     train_steps: int = 300
     """SAC steps per round of the training measurement, after the learning_starts steps"""
+    vector_envs: int = 64
+    """arms of the native vector env (whole throws, threads)"""
+    residual_vector_envs: int = 16
+    """arms of the release residual's native vector env (throws/s, SAC training)"""
+    memory_envs: int = 256
+    """arms of the native vector env whose process memory is reported"""
     preset: str = "nominal"
     """ThrowArm perturbation preset"""
     seed: int = 0
@@ -81,6 +94,9 @@ _QUICK: dict[str, Any] = {
     "reacher_steps": 300,
     "pool_throws": 2,
     "train_steps": 20,
+    "vector_envs": 4,
+    "residual_vector_envs": 4,
+    "memory_envs": 8,
 }
 
 
@@ -110,6 +126,10 @@ class _Fixtures:
     release: gym.Env
     pools: dict[int, Any]
     tmp: Path
+    vectors: dict[int, Any]  # threads -> the native ThrowArm-v0 vector env
+    vector_policy: AnalyticThrowPolicy
+    release_vector: Any  # the release residual's native vector env, 2 threads
+    release_workers: Any  # the single release residual env in 2 SubprocVecEnv workers
 
 
 def _worker_init(preset: str) -> None:
@@ -138,6 +158,15 @@ def _fixtures(c: BenchConfig, tmp: Path) -> _Fixtures:
     reacher_model = mujoco.MjModel.from_xml_path(_base(reacher).fullpath)
     ctx = multiprocessing.get_context("spawn")
     pools = {n: ctx.Pool(n, initializer=_worker_init, initargs=(c.preset,)) for n in (1, 2)}
+    vectors: dict[int, Any] = {
+        n: gym.make_vec("ThrowArm-v0", c.vector_envs, preset=c.preset, num_threads=n).unwrapped
+        for n in (1, 2)
+    }
+    release_id = "ThrowArmReleaseResidual-v0"
+    release_vector = gym.make_vec(
+        release_id, c.residual_vector_envs, preset=c.preset, num_threads=2
+    ).unwrapped
+    release_workers = make_vec_env(release_id, 2, 0, {"preset": c.preset}, subproc=True)
     return _Fixtures(
         loop_env=loop_env,
         policy=AnalyticThrowPolicy(loop_env),
@@ -151,6 +180,10 @@ def _fixtures(c: BenchConfig, tmp: Path) -> _Fixtures:
         release=_make("ThrowArmReleaseResidual-v0", c.preset),
         pools=pools,
         tmp=tmp,
+        vectors=vectors,
+        vector_policy=AnalyticThrowPolicy(vectors[1].envs[0]),
+        release_vector=release_vector,
+        release_workers=release_workers,
     )
 
 
@@ -249,6 +282,152 @@ def _replay(fx: _Fixtures, logs: Sequence[_ThrowLog]) -> tuple[float, float]:
         if log.release_step >= 0:
             flight += t1 - t_release
     return total, flight
+
+
+# --- The native vector env --------------------------------------------------------------------
+
+
+def _vector_throws(
+    vec: Any, policy: AnalyticThrowPolicy, seed: int
+) -> tuple[float, float, list[_ThrowLog]]:
+    """One baseline throw per arm of a native vector env (``throw_env.vector``), stepping only
+    the arms still throwing: seconds in all (reset, plan, swing, flight), seconds of the first
+    step (the plans), and each arm's controls for the raw replay (logged untimed)."""
+    clock, n = time.perf_counter, vec.num_envs
+    policy.resize(n)
+    policy.reset()
+    t0 = clock()
+    vec.reset(seed=seed)
+    elapsed, plans = clock() - t0, 0.0
+    logs = [_ThrowLog(env.data.qpos.copy(), [], -1) for env in vec.envs]
+    active, actions = list(range(n)), np.zeros((n, 3))
+    while active:
+        t0 = clock()
+        actions[active] = policy.act_batch(vec.observations[active], active)
+        _, finished = vec.step_arms(vec.check_actions(actions), active)
+        dt = clock() - t0
+        elapsed, plans = elapsed + dt, plans if plans else dt
+        still = []
+        for i in active:
+            log, result = logs[i], finished[i]
+            log.ctrl.append(vec.envs[i].physics.applied_torque)
+            if actions[i, 2] > 0 and log.release_step < 0:
+                log.release_step = len(log.ctrl) - 1
+                if result is not None and "release_time" in result[4]:
+                    info = result[4]
+                    control_dt = vec.envs[i].dt
+                    flight = round((info["sim_time"] - info["release_time"]) / control_dt - 1)
+                    log.ctrl += [np.zeros(2)] * flight
+            if result is None or not (result[2] or result[3]):
+                still.append(i)
+        active = still
+    return elapsed, plans, logs
+
+
+def measure_vector(fx: _Fixtures, c: BenchConfig, r: int) -> Figures:
+    """Whole baseline throws through the native vector env, one and two threads, against the
+    same throws as raw physics on one thread."""
+    out: Figures = {}
+    for threads in (1, 2) if r % 2 == 0 else (2, 1):
+        elapsed, plans, logs = _vector_throws(fx.vectors[threads], fx.vector_policy, c.seed)
+        out[f"vector{threads}_rate"] = c.vector_envs / elapsed
+        out[f"vector{threads}_plan_share"] = plans / elapsed
+        if threads == 1:
+            raw, _ = _replay(fx, logs)
+            out["vector_physics_rate"] = c.vector_envs / raw
+    out["vector_vs_physics"] = out["vector1_rate"] / out["vector_physics_rate"]
+    out["vector_vs_physics_unplanned"] = out["vector_vs_physics"] / (
+        1.0 - out["vector1_plan_share"]
+    )
+    out["vector_threads"] = out["vector2_rate"] / out["vector1_rate"]
+    return out
+
+
+def measure_release_vector(fx: _Fixtures, c: BenchConfig, r: int) -> Figures:
+    """Release residual throws/s: the native vector env (2 threads) against the single env in
+    two SubprocVecEnv workers, on the same number of throws."""
+    n = c.residual_vector_envs
+    rng = np.random.default_rng(c.seed + r)
+    actions = rng.uniform(-1.0, 1.0, size=(n, 3)).astype(np.float32)
+    fx.release_vector.reset(seed=c.seed + r)
+    t0 = time.perf_counter()
+    fx.release_vector.step(actions)
+    vector_rate = n / (time.perf_counter() - t0)
+    workers = fx.release_workers
+    workers.reset()
+    t0 = time.perf_counter()
+    for k in range(0, n, 2):
+        workers.step(actions[k : k + 2])
+    workers_rate = 2 * math.ceil(n / 2) / (time.perf_counter() - t0)
+    return {
+        "release_vector_rate": vector_rate,
+        "release_workers_rate": workers_rate,
+        "release_vector_vs_workers": vector_rate / workers_rate,
+    }
+
+
+def measure_vector_training(fx: _Fixtures, c: BenchConfig, r: int) -> Figures:
+    """SAC on the per-throw residual: env steps/s with the native vector env of
+    ``residual_vector_envs`` arms against 2 SubprocVecEnv workers, with the hyperparameter
+    file's settings and its gradient steps per env step (``gradient_steps`` scaled with the
+    number of envs, so both make the same updates per throw)."""
+    from agents.hyperparameters import algo_class, load_hyperparams, split_hyperparams
+    from agents.vec_envs import make_native_vec_env
+
+    env_id = "ThrowArmReleaseResidual-v0"
+    zoo, kwargs = split_hyperparams(load_hyperparams("sac", env_id))
+    per_step = float(kwargs.get("gradient_steps", 1)) / float(zoo.get("n_envs", 1))
+    out: Figures = {}
+    for kind in ("vector", "workers") if r % 2 == 0 else ("workers", "vector"):
+        n = c.residual_vector_envs if kind == "vector" else 2
+        seed = 1000 * (r + 1)
+        vec = (
+            make_native_vec_env(env_id, n, seed, {"preset": c.preset})
+            if kind == "vector"
+            else make_vec_env(env_id, n, seed, {"preset": c.preset}, subproc=True)
+        )
+        settings = {**kwargs, "gradient_steps": max(1, round(per_step * n))}
+        steps = max(c.train_steps, 4 * n)
+        try:
+            model = algo_class("sac")(
+                zoo.get("policy", "MlpPolicy"), vec, seed=r, device="cpu", **settings
+            )
+            model.learn(total_timesteps=int(kwargs.get("learning_starts", 100)))  # untimed
+            t0 = time.perf_counter()
+            model.learn(total_timesteps=steps, reset_num_timesteps=False)
+            out[f"train_{kind}_rate"] = steps / (time.perf_counter() - t0)
+        finally:
+            close_quietly(vec)
+    out["train_vector_vs_workers"] = out["train_vector_rate"] / out["train_workers_rate"]
+    return out
+
+
+def vector_memory(num_envs: int, preset: str) -> dict[str, float]:
+    """The resident memory of a fresh process holding a native ThrowArm-v0 vector env of
+    ``num_envs`` arms, reset and stepped once, and of the same process before: MB."""
+    import subprocess
+    import sys
+
+    code = (
+        "import resource, gymnasium as gym, numpy as np, throw_env\n"
+        "gym.register_envs(throw_env)\n"
+        "def rss():\n"
+        "    return int(open('/proc/self/statm').read().split()[1]) * 4096 / 1e6\n"
+        "before = rss()\n"
+        f"vec = gym.make_vec('ThrowArm-v0', {num_envs}, preset={preset!r})\n"
+        "vec.reset(seed=0)\n"
+        f"vec.step(np.zeros(({num_envs}, 3)))\n"
+        "print(before, rss())\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    )
+    before, after = (float(v) for v in result.stdout.split())
+    return {
+        "memory_before_mb": before,
+        "memory_mb": after,
+        "memory_per_arm_mb": (after - before) / num_envs,
+    }
 
 
 # --- Env steps against raw steps -----------------------------------------------------------------
@@ -397,7 +576,6 @@ def measure_training(fx: _Fixtures, c: BenchConfig, r: int) -> Figures:
     time with 1 and 2 subprocess workers, and the share of the 2-worker run in updates."""
     from agents.hyperparameters import algo_class, load_hyperparams, split_hyperparams
     from agents.training import update_timer
-    from agents.vec_envs import close_quietly, make_vec_env
 
     env_id = "ThrowArmReleaseResidual-v0"
     zoo, kwargs = split_hyperparams(load_hyperparams("sac", env_id))
@@ -428,6 +606,9 @@ MEASUREMENTS: dict[str, Callable[[_Fixtures, BenchConfig, int], Figures]] = {
     "pool": measure_pool,
     "recording": measure_recording,
     "training": measure_training,
+    "vector": measure_vector,
+    "release_vector": measure_release_vector,
+    "vector_training": measure_vector_training,
 }
 
 
@@ -459,6 +640,26 @@ TARGETS: list[tuple[str, str, float, bool]] = [
     ),
     ("residual_vs_env", "ThrowArmResidual-v0 swing steps/s / ThrowArm-v0's", 0.8, True),
     ("train_speedup", "SAC training env steps/s, 2 workers / 1 worker", 1.7, True),
+    (
+        "vector_vs_physics",
+        "native vector env, whole baseline throws/s (N arms, 1 thread) / the same throws as raw "
+        "physics",
+        0.9,
+        True,
+    ),
+    ("vector_threads", "native vector env throws/s, 2 threads / 1 thread", 1.8, True),
+    (
+        "release_vector_vs_workers",
+        "release residual throws/s, native vector env / 2 SubprocVecEnv workers",
+        3.0,
+        True,
+    ),
+    (
+        "train_vector_vs_workers",
+        "SAC training env steps/s, native vector env / 2 SubprocVecEnv workers",
+        2.0,
+        True,
+    ),
 ]
 
 
@@ -501,6 +702,11 @@ def run(config: BenchConfig) -> tuple[dict[str, list[float]], float]:
         finally:
             for pool in fx.pools.values():
                 pool.terminate()
+            close_quietly(fx.release_workers)
+            for vec in (*fx.vectors.values(), fx.release_vector):
+                vec.close()
+    for key, value in vector_memory(c.memory_envs, c.preset).items():
+        values[key] = [value]  # once: memory does not vary from round to round
     return values, time.time() - t0
 
 
@@ -575,6 +781,25 @@ def report(values: dict[str, list[float]], elapsed: float, config: BenchConfig) 
         ("SAC training env steps/s, 2 workers", "train2_rate"),
         ("  share of wall time in gradient updates, 1 worker", "train1_update_share"),
         ("  share of wall time in gradient updates, 2 workers", "train2_update_share"),
+        (
+            f"native vector env ({config.vector_envs} arms), baseline throws/s, 1 thread",
+            "vector1_rate",
+        ),
+        ("  the same throws as raw physics, throws/s", "vector_physics_rate"),
+        ("  the plans' share of its time (made one arm at a time)", "vector1_plan_share"),
+        ("  throws/s / raw physics, the plans' time left out", "vector_vs_physics_unplanned"),
+        ("  2 threads, throws/s", "vector2_rate"),
+        (
+            f"release residual, native vector env ({config.residual_vector_envs} arms, 2 threads), "
+            "throws/s",
+            "release_vector_rate",
+        ),
+        ("  2 SubprocVecEnv workers, throws/s", "release_workers_rate"),
+        ("SAC training env steps/s, native vector env", "train_vector_rate"),
+        ("  2 SubprocVecEnv workers", "train_workers_rate"),
+        (f"memory of a process with {config.memory_envs} arms (MB)", "memory_mb"),
+        ("  before the vector env was made (MB)", "memory_before_mb"),
+        ("  per arm (MB)", "memory_per_arm_mb"),
     ]
     provenance = Provenance.now()
     rounds = len(next(iter(values.values())))

@@ -139,15 +139,17 @@ class ThrowArmMatchEnv(gym.Env):
             name: pert.resolve_ranges(name, perturbations, task_class._presets) for name in names
         }
         make = make_basket_release_residual_env if task == "basket" else make_release_residual_env
-        self._residual = make(
+        #: The release residual's keyword arguments (its task's included), as this match
+        #: makes it: a vector of matches makes its vector residual with the same.
+        self.residual_kwargs: dict[str, Any] = dict(
             max_speed_change=max_speed_change,
             max_angle_change=max_angle_change,
             max_time_change=max_time_change,
             controller=controller,
             perturbation_ranges=_envelope(self._ranges.values()),
-            render_mode=render_mode,
             **env_kwargs,
         )
+        self._residual = make(render_mode=render_mode, **self.residual_kwargs)
         base = cast(ThrowArmEnv, self._residual.unwrapped)
         self.presets = names
         density = float(physics_of(base).nominal_model.opt.density)
@@ -208,10 +210,7 @@ class ThrowArmMatchEnv(gym.Env):
         super().reset(seed=seed)
         options = dict(options or {})
         given = options.pop("perturbation", None)
-        rng = self.np_random
-        self._preset = self.presets[int(rng.integers(len(self.presets)))]
-        self._perturbation = pert.Perturbation.sample(self._ranges[self._preset], rng)
-        inner_seed = int(rng.integers(2**31 - 1))
+        self._preset, self._perturbation, inner_seed = self.draw_robot(self.np_random)
         context, info = self._residual.reset(
             seed=inner_seed,
             options={**options, "perturbation": self._perturbation if given is None else given},
@@ -228,8 +227,26 @@ class ThrowArmMatchEnv(gym.Env):
             raise RuntimeError("step() before reset(): call reset() first")
         if self._throw >= self.throws:
             raise RuntimeError("step() after the match ended; call reset() first")
-        context = self._context
         _, reward, _, _, info = self._residual.step(action)
+        terminated = self.record_throw(info)
+        if not terminated:  # the next throw: same robot, a new target
+            self._context, _ = self._residual.reset(options={"perturbation": self._perturbation})
+        return self._observation(), float(reward), terminated, False, info
+
+    # --- A match's bookkeeping (also what agents.vector_residual's match vector env uses) ----
+
+    def draw_robot(self, rng: np.random.Generator) -> tuple[str, pert.Perturbation, int]:
+        """A new match's draws from its RNG, in order: the preset, the robot's perturbation,
+        and the seed of the throw env's first reset."""
+        preset = self.presets[int(rng.integers(len(self.presets)))]
+        perturbation = pert.Perturbation.sample(self._ranges[preset], rng)
+        return preset, perturbation, int(rng.integers(2**31 - 1))
+
+    def record_throw(self, info: dict[str, Any]) -> bool:
+        """Enter the throw just made (its final ``info``, to which ``throw`` and
+        ``match_preset`` are added) into the match's history; whether the match is over."""
+        context = self._context
+        assert context is not None
         correction = info["correction"]
         applied = (
             (correction.speed_scale - 1.0) / max(self._residual.max_speed_change, 1e-12),
@@ -249,10 +266,7 @@ class ThrowArmMatchEnv(gym.Env):
         self._throw += 1
         info["throw"] = self._throw - 1
         info["match_preset"] = self._preset
-        terminated = self._throw >= self.throws
-        if not terminated:  # the next throw: same robot, a new target
-            self._context, _ = self._residual.reset(options={"perturbation": self._perturbation})
-        return self._observation(), float(reward), terminated, False, info
+        return self._throw >= self.throws
 
     def render(self) -> Any:
         """The throw env's frame after the last throw (``render_mode="rgb_array"``), or None

@@ -145,6 +145,9 @@ class SweepConfig:
     """CPUs a run asks Ray for (a run's training uses the hyperparameter file's n_envs)"""
     n_envs: int | None = None
     """training envs per run; default: the hyperparameter files' (1: no worker processes)"""
+    vector_envs: int | None = None
+    """train each run on its env's native vector env of this many arms (train --vector-envs)
+    instead of n_envs processes"""
     max_parallel: int | None = None
     """most runs at once (default: as many as Ray can place)"""
 
@@ -159,6 +162,7 @@ class RunSpec:
     matches: int
     throws: int
     n_envs: int | None = None
+    vector_envs: int | None = None
 
     @property
     def name(self) -> str:
@@ -188,8 +192,9 @@ def _plan_runs(config: SweepConfig) -> list[RunSpec]:
             validation.integer(name, getattr(config, name), minimum=1)
     if config.timesteps is not None:
         validation.integer("timesteps", config.timesteps, minimum=1)
-    if config.n_envs is not None:
-        validation.integer("n_envs", config.n_envs, minimum=1)
+    for name in ("n_envs", "vector_envs"):
+        if getattr(config, name) is not None:
+            validation.integer(name, getattr(config, name), minimum=1)
     seeds = list(dict.fromkeys(validation.integer("seed", s, minimum=0) for s in config.seeds))
     if not seeds:
         raise ConfigError("seeds = (): give at least one seed")
@@ -197,7 +202,15 @@ def _plan_runs(config: SweepConfig) -> list[RunSpec]:
     for name in dict.fromkeys(config.methods):
         for seed in seeds if METHODS[name].trained else seeds[:1]:
             runs.append(
-                RunSpec(name, seed, config.timesteps, config.matches, config.throws, config.n_envs)
+                RunSpec(
+                    name,
+                    seed,
+                    config.timesteps,
+                    config.matches,
+                    config.throws,
+                    config.n_envs,
+                    config.vector_envs,
+                )
             )
     return runs
 
@@ -235,6 +248,7 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
             f"--env={method.env}", f"--algo={method.algo}", f"--seed={spec.seed}",
             *([f"--timesteps={spec.timesteps}"] if spec.timesteps is not None else []),
             *([f"--n-envs={spec.n_envs}"] if spec.n_envs is not None else []),
+            *([f"--vector-envs={spec.vector_envs}"] if spec.vector_envs is not None else []),
             *([f"--env-kwargs={method.env_kwargs}"] if method.env_kwargs else []),
             f"--out-dir={run_dir.parent}", f"--run-name={spec.name}", "--checkpoints=0",
             "--eval-episodes=5", "--no-progress-bar",
@@ -310,6 +324,7 @@ def train_config(spec: RunSpec, run_dir: Path) -> TrainConfig:
         seed=spec.seed,
         timesteps=spec.timesteps,
         n_envs=spec.n_envs,
+        vector_envs=spec.vector_envs,
         env_kwargs=method.env_kwargs,
         out_dir=run_dir.parent,
         run_name=spec.name,
@@ -539,7 +554,13 @@ def _move_aside(folder: Path) -> Path:
 def _check_same(spec: RunSpec, done: dict[str, Any], folder: Path) -> None:
     """A finished run must be the run asked for: the same settings, or the tables would mix
     runs made differently."""
-    if done.get("spec") != dataclasses.asdict(spec):
+    # (a record made before a setting existed has that setting's default)
+    defaults = {f.name: f.default for f in dataclasses.fields(RunSpec)}
+    recorded = {
+        **{k: v for k, v in defaults.items() if v is not dataclasses.MISSING},
+        **(done.get("spec") or {}),
+    }
+    if recorded != dataclasses.asdict(spec):
         raise ConfigError(
             f"{folder} finished with settings {done.get('spec')}, but this sweep asks for "
             f"{dataclasses.asdict(spec)}: give the sweep another --name (nothing was changed)"

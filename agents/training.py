@@ -96,7 +96,8 @@ class TrainConfig:
     """parallel env processes; default: n_envs of the hyperparameter file"""
     vector_envs: int | None = None
     """arms of the env's native vector env (gym.make_vec) in this process, instead of n_envs
-    env processes: ThrowArm-v0, ThrowArmBasket-v0 and the two release residuals have one"""
+    env processes: ThrowArm-v0, ThrowArmBasket-v0, the two release residuals and
+    ThrowArmMatch-v0 have one"""
     hyperparams: Path | None = None
     """RL Zoo-format YAML; default: the package's agents/hyperparams/{algo}.yml"""
     out_dir: Path = RUNS_DIR

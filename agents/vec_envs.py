@@ -70,6 +70,7 @@ VECTOR_ENV_IDS = (
     "ThrowArmBasket-v0",
     "ThrowArmReleaseResidual-v0",
     "ThrowArmBasketReleaseResidual-v0",
+    "ThrowArmMatch-v0",
 )
 
 

@@ -19,19 +19,22 @@ step, its last observation in ``info["terminal_observation"]``).
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from agents.residual import RESIDUAL_ENV_DEFAULTS, ReleaseResidualWrapper
 from baselines.policy import Controller
+from throw_env.errors import ConfigError
 from throw_env.throw_arm_basket_v0 import ThrowArmBasketEnv
 from throw_env.throw_arm_v0 import ThrowArmEnv
-from throw_env.vector import ThrowArmVectorEnv
+from throw_env.vector import ThrowArmVectorEnv, seeds_of
 
 
 class ReleaseResidualVectorEnv(VectorEnv):
@@ -111,25 +114,45 @@ class ReleaseResidualVectorEnv(VectorEnv):
         self, actions: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         n = self.num_envs
+        done = np.ones(n, dtype=bool)
+        throws = self.throw(actions, range(n))
+        final_obs = np.empty(n, dtype=object)
+        final_infos: dict[str, Any] = {}
+        totals = np.zeros(n)
+        for i, (context, total, info) in enumerate(throws):
+            final_obs[i], totals[i] = context, total
+            final_infos = self._add_info(final_infos, info, i)
+        obs, infos = self.inner.reset(options={"reset_mask": done})
+        infos.update(final_obs=final_obs, _final_obs=done, final_info=final_infos, _final_info=done)
+        return self._contexts(obs), totals, done.copy(), np.zeros(n, dtype=bool), infos
+
+    def throw(
+        self, actions: Any, arms: Sequence[int]
+    ) -> list[tuple[np.ndarray, float, dict[str, Any]]]:
+        """One corrected throw by each of ``arms`` (the rows of ``actions``, ``(num_envs, 3)``,
+        of the other arms are ignored), without resetting them: per arm, the throw's last
+        context, its return and its final ``info`` (what the single residual env's ``step``
+        returns). The layer under :meth:`step`, for a vector of matches."""
+        n = self.num_envs
+        arms = list(arms)
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != (n, 3):
             raise ValueError(f"residual actions have shape {a.shape}: expected ({n}, 3)")
-        bad = ~np.isfinite(a).all(axis=1)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
+        bad = [i for i in arms if not np.isfinite(a[i]).all()]
+        if bad:
             raise ValueError(
-                f"residual actions[{i}] = {a[i].tolist()}: need 3 finite numbers in [-1, 1]"
+                f"residual actions[{bad[0]}] = {a[bad[0]].tolist()}: need 3 finite numbers in "
+                "[-1, 1]"
             )
-        corrections = [self._single.correction(row) for row in a]
+        corrections = {i: self._single.correction(a[i]) for i in arms}
         start_obs = self.inner.observations.copy()
-        episodes = [
-            self.policy.start_episode(start_obs[i], correction=corrections[i], k=i)
-            for i in range(n)
-        ]
+        episodes = {
+            i: self.policy.start_episode(start_obs[i], correction=corrections[i], k=i) for i in arms
+        }
         totals = np.zeros(n)
         steps = np.zeros(n, dtype=np.int64)
         finals: list[tuple[np.ndarray, dict[str, Any]] | None] = [None] * n
-        active = list(range(n))
+        active = list(arms)
         full = np.zeros((n, 3))
         while active:
             full[active] = self.policy.act_batch(self.inner.observations[active], active)
@@ -149,20 +172,16 @@ class ReleaseResidualVectorEnv(VectorEnv):
                 else:
                     still.append(i)
             active = still
-        final_obs = np.empty(n, dtype=object)
-        final_infos: dict[str, Any] = {}
-        for i, final in enumerate(finals):
+        out = []
+        for i in arms:
+            final = finals[i]
             assert final is not None
             obs, info = final
             info["correction"] = episodes[i].plan.correction
             info["correction_shrunk"] = episodes[i].plan.correction != corrections[i]
             info["inner_steps"] = int(steps[i])
-            final_obs[i] = self._single._context(obs)
-            final_infos = self._add_info(final_infos, info, i)
-        obs, infos = self.inner.reset(options={"reset_mask": np.ones(n, dtype=bool)})
-        done = np.ones(n, dtype=bool)
-        infos.update(final_obs=final_obs, _final_obs=done, final_info=final_infos, _final_info=done)
-        return self._contexts(obs), totals, done.copy(), np.zeros(n, dtype=bool), infos
+            out.append((self._single._context(obs), float(totals[i]), info))
+        return out
 
     def close(self, **kwargs: Any) -> None:
         self.inner.close()
@@ -179,6 +198,163 @@ def make_release_residual(num_envs: int, **kwargs: Any) -> ReleaseResidualVector
 def make_basket_release_residual(num_envs: int, **kwargs: Any) -> ReleaseResidualVectorEnv:
     """``gym.make_vec("ThrowArmBasketReleaseResidual-v0", num_envs)``."""
     return ReleaseResidualVectorEnv(num_envs, ThrowArmBasketEnv, **kwargs)
+
+
+# --- Matches --------------------------------------------------------------------------------
+
+
+class MatchVectorEnv(VectorEnv):
+    """``num_envs`` matches of ``ThrowArmMatch-v0``, one throw each per ``step``: match ``i``
+    is the single match env seeded ``seed + i`` (tests: the same observations, and rewards and
+    landings to 1e-9). The throws run in a :class:`ReleaseResidualVectorEnv`; each match's
+    draws and history are kept by the single match env's own code (shallow copies of one
+    match env, which share its residual env for its settings and never step it). Autoreset:
+    next-step, as ``gym.make_vec`` of the single env.
+
+    Args:
+        num_envs: the number of matches.
+        num_threads: threads that step the arms' physics.
+        max_episode_steps: a step limit per match (``gym.make_vec`` passes the registered
+            one, which covers every match).
+        **match_kwargs: :class:`agents.match.ThrowArmMatchEnv`'s (``render_mode`` is refused).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int,
+        num_threads: int = 1,
+        max_episode_steps: int | None = None,
+        **match_kwargs: Any,
+    ):
+        from agents.match import ThrowArmMatchEnv
+
+        if match_kwargs.get("render_mode") is not None:
+            raise ConfigError(
+                f"render_mode = {match_kwargs['render_mode']!r}: a vector of matches does not "
+                "render; render one match env"
+            )
+        prototype = ThrowArmMatchEnv(**match_kwargs)
+        task = ThrowArmBasketEnv if prototype.task == "basket" else ThrowArmEnv
+        self.inner = ReleaseResidualVectorEnv(
+            num_envs, task, num_threads=num_threads, **prototype.residual_kwargs
+        )
+        self.num_envs = self.inner.num_envs
+        self.matches = [copy.copy(prototype) for _ in range(self.num_envs)]
+        for match in self.matches:
+            match._past, match._np_random = [], None
+        self.max_episode_steps = max_episode_steps
+        self.single_observation_space = prototype.observation_space
+        self.single_action_space = prototype.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.render_mode = None
+        self._needs_reset = np.zeros(self.num_envs, dtype=bool)
+        self._steps = np.zeros(self.num_envs, dtype=np.int64)
+        self._started = False
+
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """New matches for every arm (or those of ``options["reset_mask"]``); ``seed`` and the
+        other options as :meth:`throw_env.vector.ThrowArmVectorEnv.reset` (a ``perturbation``
+        gives the robot of every throw, as the single match env's option)."""
+        n = self.num_envs
+        options = dict(options or {})
+        mask = np.asarray(options.pop("reset_mask", np.ones(n, dtype=bool)))
+        if mask.shape != (n,) or mask.dtype != np.bool_:
+            raise ValueError(f"reset_mask must be a bool array of shape ({n},)")
+        given = options.pop("perturbation", None)
+        givens = list(given) if isinstance(given, list | tuple) else [given] * n
+        if len(givens) != n:
+            raise ValueError(f"reset option 'perturbation' lists {len(givens)} robots for {n} arms")
+        seeds = seeds_of(seed, n)
+        obs, infos = self._new_matches(mask, seeds, givens, options)
+        self._started = True
+        return obs, infos
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if not self._started:
+            raise RuntimeError("the vector env has not been reset: call reset() first")
+        n = self.num_envs
+        resetting = self._needs_reset.copy()
+        arms = np.flatnonzero(~resetting).tolist()
+        rewards = np.zeros(n)
+        terminated = np.zeros(n, dtype=bool)
+        infos: dict[str, Any] = {}
+        for i, (_, total, info) in zip(arms, self.inner.throw(actions, arms), strict=True):
+            rewards[i] = total
+            terminated[i] = self.matches[i].record_throw(info)
+            infos = self._add_info(infos, info, i)
+        self._steps[arms] += 1
+        truncated = np.zeros(n, dtype=bool)
+        if self.max_episode_steps is not None:
+            truncated = (self._steps >= self.max_episode_steps) & ~resetting & ~terminated
+        going_on = ~resetting & ~terminated & ~truncated
+        if going_on.any():  # the next throw of each match: the same robot, a new target
+            robots = [m._perturbation for m in self.matches]
+            contexts, _ = self.inner.reset(options={"reset_mask": going_on, "perturbation": robots})
+            for i in np.flatnonzero(going_on).tolist():
+                self.matches[i]._context = contexts[i]
+        obs = np.stack([m._observation() for m in self.matches])
+        if resetting.any():
+            reset_obs, reset_infos = self._new_matches(resetting, [None] * n, [None] * n, {})
+            obs[resetting] = reset_obs[resetting]
+            for i in np.flatnonzero(resetting).tolist():
+                infos = self._add_info(infos, arm_info(reset_infos, i), i)
+        self._needs_reset = terminated | truncated
+        return obs, rewards, terminated, truncated, infos
+
+    def close(self, **kwargs: Any) -> None:
+        self.inner.close()
+
+    @property
+    def envs(self) -> list[ThrowArmEnv]:
+        """The arms' task envs (read them only)."""
+        return self.inner.envs
+
+    def _new_matches(
+        self,
+        mask: np.ndarray,
+        seeds: Sequence[int | None],
+        givens: Sequence[Any],
+        options: dict[str, Any],
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start new matches on the arms of ``mask``: each match's draws (its RNG seeded by
+        ``seeds`` where given, as ``gym.Env.reset`` does), then the first throw's reset."""
+        inner_seeds: list[int | None] = [None] * self.num_envs
+        robots: list[Any] = [m._perturbation for m in self.matches]
+        for i in np.flatnonzero(mask).tolist():
+            match = self.matches[i]
+            if seeds[i] is not None or match._np_random is None:
+                match._np_random, match._np_random_seed = seeding.np_random(seeds[i])
+            match._preset, match._perturbation, inner_seeds[i] = match.draw_robot(match.np_random)
+            robots[i] = match._perturbation if givens[i] is None else givens[i]
+        contexts, infos = self.inner.reset(
+            seed=inner_seeds, options={**options, "reset_mask": mask, "perturbation": robots}
+        )
+        presets = np.empty(self.num_envs, dtype=object)
+        for i in np.flatnonzero(mask).tolist():
+            match = self.matches[i]
+            if givens[i] is not None:  # as the throw env checked and holds it
+                match._perturbation, match._preset = self.inner.envs[i].perturbation, "given"
+            match._context, match._past, match._throw = contexts[i], [], 0
+            presets[i] = match._preset
+            self._steps[i] = 0
+            self._needs_reset[i] = False
+        infos["match_preset"], infos["_match_preset"] = presets, mask.copy()
+        return np.stack([m._observation() for m in self.matches]), infos
+
+
+def make_match(num_envs: int, **kwargs: Any) -> MatchVectorEnv:
+    """``gym.make_vec("ThrowArmMatch-v0", num_envs)``."""
+    return MatchVectorEnv(num_envs, **kwargs)
 
 
 # --- SB3 --------------------------------------------------------------------------------------

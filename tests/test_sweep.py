@@ -141,3 +141,16 @@ def test_throw_seeds_never_repeat_and_keep_the_published_sweeps():
         assert len(set(seeds)) == len(seeds), throws
     # up to 16 throws a match: the seeds the published sweep's per-step residuals threw with
     assert [throw_seed(2_000_003, k, 5) for k in range(5)] == [2_000_003 * 16 + k for k in range(5)]
+
+
+def test_vector_envs_reach_the_runs_training_and_old_records_still_match(tmp_path):
+    from agents.sweep import _check_same, plan_runs, train_config
+
+    runs = plan_runs(SweepConfig(methods=("learned_adaptive",), seeds=(0, 1), vector_envs=8))
+    assert [r.vector_envs for r in runs] == [8, 8]
+    assert train_config(runs[0], tmp_path / "run").vector_envs == 8
+    old = RunSpec("newton_adaptive", 0, None, matches=1, throws=2)
+    recorded = {k: v for k, v in old.__dict__.items() if k != "vector_envs"}  # an older record
+    _check_same(old, {"spec": recorded}, tmp_path)
+    with pytest.raises(ConfigError, match="finished with settings"):
+        _check_same(runs[0], {"spec": recorded}, tmp_path)

@@ -87,3 +87,44 @@ def test_the_sb3_adapter_steps_as_dummy_vec_env() -> None:
             np.testing.assert_array_equal(terminal, terminal2)
         ends += len(end)
     assert ends >= 2 * n  # every arm finished episodes on the way
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [
+        {"task": "throw", "throws": 3},
+        {"task": "basket", "throws": 2, "preset": ["nominal", "hard"]},
+    ],
+)
+def test_each_match_is_the_single_match_env_with_its_seed(settings: dict[str, Any]) -> None:
+    """A vector of matches against gym.make("ThrowArmMatch-v0") seeded seed + i, through the
+    ends of matches (next-step autoreset: a new robot, drawn by the match's own RNG)."""
+    n, seed, steps = 3, 5, 7
+    vec = gym.make_vec("ThrowArmMatch-v0", num_envs=n, **settings)
+    first, _ = vec.reset(seed=seed)
+    rng = np.random.default_rng(0)
+    log = []
+    for _ in range(steps):
+        actions = rng.uniform(-1, 1, (n, 3))
+        log.append((actions, *vec.step(actions)))
+    vec.close()
+    for i in range(n):
+        env = gym.make("ThrowArmMatch-v0", **settings)
+        obs, _ = env.reset(seed=seed + i)
+        np.testing.assert_array_equal(obs, first[i])
+        ended = False
+        for actions, obs_v, rewards, terminated, truncated, infos in log:
+            if ended:  # the step after a match's end starts the next match
+                obs, info = env.reset()
+                assert rewards[i] == 0.0 and not terminated[i]
+                assert info["match_preset"] == infos["match_preset"][i]
+            else:
+                obs, reward, term, trunc, info = env.step(actions[i])
+                assert reward == pytest.approx(rewards[i], abs=1e-9)
+                assert (term, trunc) == (terminated[i], truncated[i])
+                np.testing.assert_allclose(
+                    infos["landing_point"][i], info["landing_point"], atol=1e-9
+                )
+                assert infos["throw"][i] == info["throw"]
+            np.testing.assert_allclose(obs, obs_v[i], atol=1e-6)  # offsets in cm: 1e-9 m
+            ended = bool(terminated[i] or truncated[i])

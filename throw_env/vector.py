@@ -170,7 +170,7 @@ class ThrowArmVectorEnv(VectorEnv):
             )
         if not self._started and not mask.all():
             raise ValueError("the first reset must reset every arm: reset_mask must be all True")
-        seeds = _seeds(seed, n)
+        seeds = seeds_of(seed, n)
         per_arm = [self._options_of(options, i) for i in range(n)]
         infos: dict[str, Any] = {}
         for i in np.flatnonzero(mask).tolist():
@@ -391,7 +391,7 @@ def _positive_int(name: str, value: Any) -> int:
         raise ConfigError(str(exc)) from exc
 
 
-def _seeds(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
+def seeds_of(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
     """One seed per arm: ``seed + i`` for an int (Gymnasium's convention), a list as given."""
     if seed is None:
         return [None] * n
