@@ -27,6 +27,7 @@ from throw_env import validation
 from throw_env.errors import ConfigError
 from throw_env.servo import available_torque, clip_torque_pair
 from throw_env.throw_arm_v0 import OBSERVATION_NAMES
+from throw_env.vector import ThrowArmVectorEnv
 
 Controller = Literal["joint", "cartesian"]
 CONTROLLERS = ("joint", "cartesian")
@@ -94,7 +95,9 @@ class AnalyticThrowPolicy:
     """Plans with :class:`baselines.planning.ThrowPlanner` and tracks with feedback linearization.
 
     Args:
-        env: a ThrowArm env (any wrapper around one); only its nominal model and timing are read.
+        env: a ThrowArm env (any wrapper around one), or a native vector env of one
+            (``gym.make_vec``: its first arm's settings, and a batch of its size); only the
+            nominal model and the timing are read.
         controller: ``"joint"`` (computed torque) or ``"cartesian"`` (operational space).
         kp: position gain, 1/s^2 (default 1600: both poles at -40 rad/s).
         kv: velocity gain, 1/s (default 80).
@@ -140,6 +143,9 @@ class AnalyticThrowPolicy:
             raise ConfigError(
                 f"controller = {controller!r}; valid controllers: {list(CONTROLLERS)}"
             )
+        n_envs = 1
+        if isinstance(env.unwrapped, ThrowArmVectorEnv):  # its arms share their settings
+            n_envs, env = env.unwrapped.num_envs, env.unwrapped.envs[0]
         physics = physics_of(env)
         base = env.unwrapped
         ranges = base.perturbation_ranges if perturbation_ranges is None else perturbation_ranges
@@ -184,7 +190,7 @@ class AnalyticThrowPolicy:
         self.feedforward_lead = validation.in_interval(
             "feedforward_lead", feedforward_lead, 0.0, 1.0
         )
-        self._episodes: list[EpisodeState | None] = [None]
+        self._episodes: list[EpisodeState | None] = [None] * n_envs
 
     def _check_every_target(self, base: Any, home_q: np.ndarray) -> None:
         """With no throwable-region map for this planner: plan to a grid over the env's target

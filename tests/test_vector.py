@@ -103,7 +103,7 @@ def test_the_batched_baseline_throws_as_the_single_baseline(env_id: str) -> None
     own env: the same landing to 1e-9 m (NumPy's cos and sin may differ in the last bit)."""
     n, seed = 6, 300
     vec = _make(env_id, n, preset="realistic")
-    policy = AnalyticThrowPolicy(vec.envs[0])
+    policy = AnalyticThrowPolicy(vec)  # the vector env itself: its arms' settings, its size
     obs, _ = vec.reset(seed=seed)
     finals: dict[int, dict[str, Any]] = {}
     while len(finals) < n:
