@@ -249,8 +249,6 @@ class ThrowArmVectorEnv(VectorEnv):
         obs[common, _OBS["time"]] = [self.envs[i].data.time for i in common]
         obs[common, _OBS["released"]] = 0.0
         obs[common] = np.clip(obs[common], self._obs_low, self._obs_high)
-        for i in common:
-            self.envs[i]._last_obs[:] = obs[i]
         for i in arms:
             result = self._finished[i]
             if result is not None:
@@ -306,6 +304,9 @@ class ThrowArmVectorEnv(VectorEnv):
                 episode.min_elbow_angle = min(episode.min_elbow_angle, physics.elbow_angle)
                 physics.arm_state(self._obs[i])
             else:
+                # The single env reports its last sound observation after a blow-up: the
+                # vector env's (its common steps do not write the single env's own).
+                env._last_obs[:] = self._obs[i]
                 a1, a2, a3 = clipped[i].tolist()
                 self._finished[i] = env._finish_step(
                     episode, (a1, a2, a3), applied, held, time_before
