@@ -16,6 +16,9 @@ section 2):
 
   which for this square, invertible ``J`` is ``M J^-1 (xdd_d + Kv edot + Kp e - Jdot qd) + C qd + G``.
 
+  Given the servo's torque-speed limit, it hands over to the joint law whenever its own
+  torque is beyond what the servo can deliver (:meth:`CartesianFeedbackLinearization.torque`).
+
 With the exact model both give the linear error dynamics ``edd + Kv ed + Kp e = 0``. The
 default gains put both poles at ``-omega`` with ``omega = 40 rad/s`` (``Kp = omega^2``,
 ``Kv = 2 omega``): fast against a ~0.4 s throw, slow enough for a 4 ms control period with one
@@ -33,6 +36,7 @@ import numpy as np
 from baselines.arm_params import ArmParams
 from baselines.dynamics import inverse_dynamics_terms
 from baselines.kinematics import hand_terms
+from throw_env.servo import torque_bounds
 
 #: Joint or hand quantities per joint: a ``(2,)`` array or a pair of floats.
 Vector = np.ndarray | Sequence[float]
@@ -40,6 +44,9 @@ Vector = np.ndarray | Sequence[float]
 DEFAULT_OMEGA = 40.0  # (rad/s) closed-loop bandwidth of the default gains
 DEFAULT_KP = DEFAULT_OMEGA**2  # (1/s^2)
 DEFAULT_KV = 2.0 * DEFAULT_OMEGA  # (1/s)
+#: The servo's limit as a controller knows it: ``(stall torque 1, stall torque 2, no-load speed
+#: 1, no-load speed 2)``, N m and rad/s (:func:`throw_env.servo.torque_bounds`).
+ServoLimits = tuple[float, float, float, float]
 #: The Cartesian controller's hand-over to joint space near the straight-arm singularity: at
 #: ``|sin q2|`` of 0.10 and above it is fully Cartesian, at 0.05 and below fully joint-space,
 #: and in between it blends the two commanded accelerations linearly, so the torque has no jump.
@@ -123,17 +130,36 @@ class CartesianFeedbackLinearization(_FeedbackLinearization):
     Near the straight-arm singularity (``J`` nearly singular) it hands over to the joint law
     smoothly: :meth:`cartesian_weight` is the share of the Cartesian acceleration.
 
+    With ``servo`` limits it also hands over where its torque would leave the servo's
+    torque-speed limit (:meth:`torque`). That is where the law fails: when the tracking error
+    is not small against the distance to the straight arm (a heavy elbow rotor lagging the
+    plan), the hand error is no longer a first-order measure of the joint error, and ``J^-1``
+    of the centripetal mismatch ``Jdot(q_d, qd_d) qd_d - Jdot(q, qd) qd`` and of
+    ``(J(q_d) - J(q)) (qdd_d + Kv qd_d)`` asks for torques many times the servo's; clipped joint
+    by joint, that command drives the shoulder backwards and loses the swing.
+
     Args:
         params: the model the controller believes.
         kp: position gain, 1/s^2, both axes.
         kv: velocity gain, 1/s, both axes.
+        servo: the servo's limit (:data:`ServoLimits`); None: the plain law, no servo hand-over.
     """
 
     name = "cartesian"
 
-    def __init__(self, params: ArmParams, kp: float = DEFAULT_KP, kv: float = DEFAULT_KV):
+    def __init__(
+        self,
+        params: ArmParams,
+        kp: float = DEFAULT_KP,
+        kv: float = DEFAULT_KV,
+        servo: ServoLimits | None = None,
+    ):
         super().__init__(params, kp, kv)
         self._fallback = JointFeedbackLinearization(params, kp, kv)
+        self.servo = servo
+        #: The Cartesian share of the last :meth:`torque` call after the servo hand-over: 1 when
+        #: the Cartesian torque fits the servo (or there is no ``servo``), else below 1.
+        self.servo_share = 1.0
 
     @staticmethod
     def cartesian_weight(q2: float) -> float:
@@ -141,6 +167,42 @@ class CartesianFeedbackLinearization(_FeedbackLinearization):
         ``|sin q2| = 0.10``, 0 below 0.05, linear between (:data:`CARTESIAN_BLEND`)."""
         low, high = CARTESIAN_BLEND
         return min(1.0, max(0.0, (abs(math.sin(q2)) - low) / (high - low)))
+
+    def torque(
+        self, q1: float, q2: float, w1: float, w2: float, q_d: Vector, qd_d: Vector, qdd_d: Vector
+    ) -> tuple[float, float]:
+        """``(tau1, tau2)``, N m: ``tau_C = M a + C qd + G`` of :meth:`acceleration`, or, where
+        ``tau_C`` is outside the servo's limit ``[low(qd), high(qd)]`` (at the joint speeds,
+        :func:`throw_env.servo.torque_bounds`), its blend with the joint law's torque ``tau_J``
+        with the largest Cartesian share that fits::
+
+            tau = tau_J + s (tau_C - tau_J),   s = max {s in [0, 1] : low <= tau <= high}
+
+        (``s = 0``, the joint law, if no share fits; the caller clips it). The share is
+        :attr:`servo_share`."""
+        tau_c = super().torque(q1, q2, w1, w2, q_d, qd_d, qdd_d)
+        self.servo_share = 1.0
+        if self.servo is None:
+            return tau_c
+        s1, s2, n1, n2 = self.servo
+        bounds = (torque_bounds(w1, s1, n1), torque_bounds(w2, s2, n2))
+        if all(low <= t <= high for t, (low, high) in zip(tau_c, bounds, strict=True)):
+            return tau_c
+        a1, a2 = self._fallback.acceleration(q1, q2, w1, w2, q_d, qd_d, qdd_d)
+        tau_j = inverse_dynamics_terms(self.params, q1, q2, w1, w2, a1, a2)
+        # Each joint's limit holds on an interval of shares; the largest share in all of them.
+        least, most = 0.0, 1.0
+        for c, j, (low, high) in zip(tau_c, tau_j, bounds, strict=True):
+            d = c - j
+            if d == 0.0:
+                if not low <= j <= high:
+                    least, most = 1.0, 0.0
+                continue
+            s_low, s_high = sorted(((low - j) / d, (high - j) / d))
+            least, most = max(least, s_low), min(most, s_high)
+        share = most if least <= most else 0.0
+        self.servo_share = share
+        return tau_j[0] + share * (tau_c[0] - tau_j[0]), tau_j[1] + share * (tau_c[1] - tau_j[1])
 
     def acceleration(
         self, q1: float, q2: float, w1: float, w2: float, q_d: Vector, qd_d: Vector, qdd_d: Vector

@@ -84,6 +84,9 @@ class EpisodeState:
     #: Steps in which the Cartesian controller handed some of its command over to the joint law
     #: (the elbow within reach of the straight-arm singularity): 0 for every planned throw.
     controller_blend_steps: int = 0
+    #: Steps in which the Cartesian controller's torque was beyond the servo's limit (as the
+    #: model knows it) and it handed some of its command over to the joint law.
+    servo_handover_steps: int = 0
     last_torque: tuple[float, float] = (0.0, 0.0)
     last_reference: Reference | None = None
     #: The plan's reference at the observation times the env will produce (an exact cache:
@@ -98,7 +101,8 @@ class AnalyticThrowPolicy:
         env: a ThrowArm env (any wrapper around one), or a native vector env of one
             (``gym.make_vec``: its first arm's settings, and a batch of its size); only the
             nominal model and the timing are read.
-        controller: ``"joint"`` (computed torque) or ``"cartesian"`` (operational space).
+        controller: ``"joint"`` (computed torque) or ``"cartesian"`` (operational space, with
+            the servo's limit: it hands over to the joint law where its torque would not fit).
         kp: position gain, 1/s^2 (default 1600: both poles at -40 rad/s).
         kv: velocity gain, 1/s (default 80).
         feedforward_lead: fraction of a control step ahead at which the reference acceleration
@@ -168,14 +172,6 @@ class AnalyticThrowPolicy:
         if self.planner.region is None:
             self._check_every_target(base, physics.home_q)
         self.params = self.planner.params
-        cls = (
-            JointFeedbackLinearization if controller == "joint" else CartesianFeedbackLinearization
-        )
-        self.controller = cls(self.params, kp=kp, kv=kv)
-        self.controller_name = controller
-        self.dt = physics.control_dt
-        self._timestep = float(physics.model.opt.timestep)
-        self._frame_skip = physics.frame_skip
         self.torque_limit = self.planner.limits.stall_torque
         self.no_load_speed = self.planner.limits.no_load_speed
         self._limits = (
@@ -184,6 +180,15 @@ class AnalyticThrowPolicy:
             float(self.no_load_speed[0]),
             float(self.no_load_speed[1]),
         )
+        self.controller: JointFeedbackLinearization | CartesianFeedbackLinearization = (
+            JointFeedbackLinearization(self.params, kp=kp, kv=kv)
+            if controller == "joint"
+            else CartesianFeedbackLinearization(self.params, kp=kp, kv=kv, servo=self._limits)
+        )
+        self.controller_name = controller
+        self.dt = physics.control_dt
+        self._timestep = float(physics.model.opt.timestep)
+        self._frame_skip = physics.frame_skip
         self._cartesian = (
             self.controller if isinstance(self.controller, CartesianFeedbackLinearization) else None
         )
@@ -436,6 +441,7 @@ class AnalyticThrowPolicy:
         episode.saturated_steps += clipped
         if self._cartesian is not None:
             episode.controller_blend_steps += self._cartesian.cartesian_weight(q2) < 1.0
+            episode.servo_handover_steps += self._cartesian.servo_share < 1.0
         episode.last_torque = (c1, c2)
         episode.last_reference = (q_d, qd_d, qdd_d)
         episode.steps += 1

@@ -18,6 +18,7 @@ from baselines.evaluation import rollout
 from baselines.planning import ThrowPlanner, nominal_params_with_ball, physics_of
 from baselines.policy import AnalyticThrowPolicy
 from baselines.throwability import DEFAULT_REGION, ThrowableRegion
+from throw_env.servo import torque_bounds
 from throw_env.throw_arm_v0 import ThrowArmEnv
 
 AIR_DENSITY = 1.2  # kg/m^3, the realistic preset's
@@ -234,3 +235,59 @@ def test_a_policy_refuses_target_ranges_beyond_the_region():
     env = gym.make("ThrowArm-v0", target_distance_range=(0.30, 0.70))
     with pytest.raises(ValueError, match="beyond where the arm can throw"):
         AnalyticThrowPolicy(env)
+
+
+def test_the_cartesian_controller_hands_over_to_the_joint_law_only_where_the_servo_cannot_follow():
+    """With the servo's limit the Cartesian torque is unchanged where it fits; where it does not,
+    the torque is on the segment from the joint law's torque to it, inside the limit whenever
+    some point of that segment is, with the largest Cartesian share that is."""
+    params = nominal_params_with_ball(gym.make("ThrowArm-v0"))
+    servo = (6.9, 6.9, 7.54, 7.54)
+    plain = CartesianFeedbackLinearization(params)
+    limited = CartesianFeedbackLinearization(params, servo=servo)
+    joint = limited._fallback
+    rng = np.random.default_rng(0)
+    handed_over = 0
+    for _ in range(400):
+        q = rng.uniform([-1.5, 0.12], [1.0, 2.5])
+        qd = rng.uniform(-6, 6, 2)
+        q_d, qd_d = q + rng.uniform(-0.1, 0.1, 2), qd + rng.uniform(-2, 2, 2)
+        qdd_d = rng.uniform(-80, 80, 2)
+        tau_c = plain(q, qd, q_d, qd_d, qdd_d)
+        tau = limited(q, qd, q_d, qd_d, qdd_d)
+        bounds = [torque_bounds(float(qd[j]), servo[j], servo[2 + j]) for j in range(2)]
+        fits = [lo - 1e-9 <= t <= hi + 1e-9 for t, (lo, hi) in zip(tau, bounds, strict=True)]
+        if all(lo <= t <= hi for t, (lo, hi) in zip(tau_c, bounds, strict=True)):
+            np.testing.assert_array_equal(tau, tau_c)
+            assert limited.servo_share == 1.0
+            continue
+        handed_over += 1
+        tau_j = joint(q, qd, q_d, qd_d, qdd_d)
+        share = limited.servo_share
+        assert 0.0 <= share < 1.0
+        np.testing.assert_allclose(tau, tau_j + share * (tau_c - tau_j), atol=1e-9)
+        shares = np.linspace(0.0, 1.0, 201)
+        feasible = [
+            s
+            for s in shares
+            if all(
+                lo - 1e-9 <= t <= hi + 1e-9
+                for t, (lo, hi) in zip(tau_j + s * (tau_c - tau_j), bounds, strict=True)
+            )
+        ]
+        if feasible:
+            assert all(fits) and share >= max(feasible) - 1e-9
+    assert handed_over > 20  # the draw does reach beyond the servo
+
+
+def test_the_cartesian_controller_keeps_the_swing_on_robots_with_a_heavy_elbow_rotor():
+    """On the hard basket (elbow rotors up to 3.2 times the model's), the Cartesian law alone
+    loses whole swings: its torque beyond the servo's, clipped joint by joint, drives the
+    shoulder backwards and the ball falls half a metre short (10 of these 40 throws, 55 %
+    scored). Handing over to the joint law where the servo cannot follow, none falls short
+    (90 % scored; the joint law 97.5 %)."""
+    env = gym.make("ThrowArmBasket-v0", preset="hard")
+    policy = AnalyticThrowPolicy(env, controller="cartesian", drag_aware=True)
+    throws = [rollout(env, policy, seed) for seed in range(40)]
+    assert not [t.seed for t in throws if t.outcome == "short"]
+    assert sum(t.is_success for t in throws) >= 32
