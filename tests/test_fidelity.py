@@ -167,7 +167,8 @@ def test_no_planned_swing_comes_within_the_singularity_margin():
 def test_no_simulated_swing_comes_within_the_singularity_margin(controller):
     """Simulated on the realistic preset over 60 episodes: the elbow stays clear of the
     singularity (within tracking error of the plan's margin), and the Cartesian controller never
-    has to hand over to the joint law."""
+    has to hand over to the joint law there (its hand-over at the servo's limit is another
+    matter)."""
     env = gym.make("ThrowArm-v0", preset="realistic")
     policy = AnalyticThrowPolicy(env, controller=controller)
     for seed in range(60):
