@@ -34,7 +34,7 @@ from baselines.policy import Controller
 from throw_env.errors import ConfigError
 from throw_env.throw_arm_basket_v0 import ThrowArmBasketEnv
 from throw_env.throw_arm_v0 import ThrowArmEnv
-from throw_env.vector import ThrowArmVectorEnv, seeds_of
+from throw_env.vector import ThrowArmVectorEnv, check_autoreset_mode, seeds_of
 
 
 class ReleaseResidualVectorEnv(VectorEnv):
@@ -48,6 +48,7 @@ class ReleaseResidualVectorEnv(VectorEnv):
             :class:`agents.residual.ReleaseResidualWrapper`'s.
         max_episode_steps: ignored (a throw is one step; ``gym.make_vec`` passes the registered
             limit of 1).
+        autoreset_mode: ``AutoresetMode.SAME_STEP``, the one supported (a throw is an episode).
         **env_kwargs: the task's keyword arguments (over the residual's reward defaults).
 
     Raises:
@@ -67,8 +68,10 @@ class ReleaseResidualVectorEnv(VectorEnv):
         controller: Controller = "joint",
         perturbation_ranges: Mapping[str, tuple[float, float]] | None = None,
         max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
         **env_kwargs: Any,
     ):
+        check_autoreset_mode(autoreset_mode, AutoresetMode.SAME_STEP, type(self).__name__)
         if env_kwargs.get("flight_in_one_step", True) is not True:
             raise ValueError(
                 f"flight_in_one_step = {env_kwargs['flight_in_one_step']!r}: "
@@ -216,6 +219,7 @@ class MatchVectorEnv(VectorEnv):
         num_threads: threads that step the arms' physics.
         max_episode_steps: a step limit per match (``gym.make_vec`` passes the registered
             one, which covers every match).
+        autoreset_mode: ``AutoresetMode.NEXT_STEP``, the one supported.
         **match_kwargs: :class:`agents.match.ThrowArmMatchEnv`'s (``render_mode`` is refused).
     """
 
@@ -226,10 +230,12 @@ class MatchVectorEnv(VectorEnv):
         num_envs: int,
         num_threads: int = 1,
         max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **match_kwargs: Any,
     ):
         from agents.match import ThrowArmMatchEnv
 
+        check_autoreset_mode(autoreset_mode, AutoresetMode.NEXT_STEP, type(self).__name__)
         if match_kwargs.get("render_mode") is not None:
             raise ConfigError(
                 f"render_mode = {match_kwargs['render_mode']!r}: a vector of matches does not "

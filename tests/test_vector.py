@@ -167,6 +167,8 @@ def test_bad_input_names_the_value() -> None:
         gym.make_vec("ThrowArm-v0", num_envs=2, render_mode="human")
     with pytest.raises(ValueError, match="preset"):
         gym.make_vec("ThrowArm-v0", num_envs=2, preset="nope")
+    with pytest.raises(ConfigError, match="autoreset_mode = 'SameStep': ThrowArmVectorEnv"):
+        gym.make_vec("ThrowArm-v0", num_envs=2, autoreset_mode="SameStep")
     vec = gym.make_vec("ThrowArm-v0", num_envs=2)
     with pytest.raises(RuntimeError, match="reset"):
         vec.step(np.zeros((2, 3)))

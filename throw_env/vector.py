@@ -72,6 +72,7 @@ class ThrowArmVectorEnv(VectorEnv):
         num_threads: threads that step the arms' physics (at most ``num_envs``).
         max_episode_steps: a step limit per episode, as ``gym.make``'s ``TimeLimit`` (None:
             only the env's own ends).
+        autoreset_mode: ``AutoresetMode.NEXT_STEP`` (or ``"NextStep"``), the one supported.
         **kwargs: the single env's keyword arguments, the same for every arm (``render_mode``
             ``"rgb_array"`` is allowed; ``"human"`` is not).
 
@@ -92,8 +93,10 @@ class ThrowArmVectorEnv(VectorEnv):
         env_class: type[ThrowArmEnv] = ThrowArmEnv,
         num_threads: int = 1,
         max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **kwargs: Any,
     ):
+        check_autoreset_mode(autoreset_mode, AutoresetMode.NEXT_STEP, type(self).__name__)
         self.num_envs = _positive_int("num_envs", num_envs)
         num_threads = _positive_int("num_threads", num_threads)
         if num_threads > self.num_envs:
@@ -383,6 +386,22 @@ class ThrowArmVectorEnv(VectorEnv):
                 "clipped)"
             )
         return np.clip(a, -1.0, 1.0)
+
+
+def check_autoreset_mode(mode: Any, supported: AutoresetMode, env: str) -> None:
+    """Refuse an autoreset mode other than ``supported`` (an ``AutoresetMode`` or its value).
+
+    Raises:
+        ConfigError: naming the mode and the one supported.
+    """
+    try:
+        ok = AutoresetMode(mode) == supported
+    except ValueError:
+        ok = False
+    if not ok:
+        raise ConfigError(
+            f"autoreset_mode = {mode!r}: {env} supports {supported!r} ({supported.value!r}) only"
+        )
 
 
 def _positive_int(name: str, value: Any) -> int:
