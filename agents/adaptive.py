@@ -106,12 +106,19 @@ class NewtonAdaptivePolicy:
         scatter: float = SCATTER,
         prior_speed: float = PRIOR_SPEED,
         prior_time: float = PRIOR_TIME,
+        _as_base: bool = False,
     ) -> None:
         match = getattr(env, "unwrapped", None)
         if not isinstance(match, ThrowArmMatchEnv):
             raise ConfigError(
                 f"env = {env!r} is not a ThrowArmMatch-v0 env: NewtonAdaptivePolicy reads a "
                 "match's layout (gym.make('ThrowArmMatch-v0') or a wrapper of one)"
+            )
+        if match.base != "static" and not _as_base:
+            raise ConfigError(
+                f"the match env's base is {match.base!r}: its actions are residuals over this "
+                "policy's already (a zero action throws as NewtonAdaptivePolicy does); use it "
+                "on a match with base='static'"
             )
         for name, value in (
             ("scatter", scatter),

@@ -24,9 +24,16 @@ static baseline does.
 that a network sees misses of a few millimetres as numbers near 1, like the other entries) and
 clipped to +-:data:`OFFSET_BOUND`. ``MATCH_OBSERVATION_NAMES`` names every entry.
 
+With ``base="newton"`` three more entries follow: the classical update's action for this
+throw (:class:`agents.adaptive.NewtonAdaptivePolicy` on the entries above), ``base_speed``,
+``base_angle``, ``base_time``, in action units.
+
 ## Action, reward, end
 The release residual's: ``[-1, 1]^3``, scaled by ``max_speed_change``, ``max_angle_change`` and
-``max_time_change`` (as applied, shrunk if it broke a limit: ``info["correction"]``). The
+``max_time_change`` (as applied, shrunk if it broke a limit: ``info["correction"]``). With
+``base="newton"`` the action is a residual over the classical update's, ``clip(a_newton + a,
+-1, 1)``: a zero action throws exactly as ``NewtonAdaptivePolicy`` would (residual policy
+learning one level up: the learned policy adds only what the misses teach it). The
 reward is the throw's (ThrowArm-v0's, or the basket's, with the residual envs' weights: 1 per
 cm of landing error, 1 for a hit). The episode terminates after the last throw.
 
@@ -68,6 +75,11 @@ OFFSET_BOUND = 100.0
 #: The observation's offsets per m.
 OFFSET_SCALE = 100.0
 CONTEXT_NAMES = ("target_x", "target_z", "q_shoulder", "q_elbow", "throw")
+#: What a match's action is added to: nothing (the static baseline's throw), or the classical
+#: update's action.
+BASES = ("static", "newton")
+#: The observation's last entries with ``base="newton"``: the classical update's action.
+BASE_NAMES = ("base_speed", "base_angle", "base_time")
 HISTORY_NAMES = (
     "target_x", "target_z", "speed", "angle", "time", "offset_x_cm", "offset_z_cm", "landed"
 )  # fmt: skip
@@ -94,6 +106,8 @@ class ThrowArmMatchEnv(gym.Env):
         perturbations: range overrides, as the envs take them, over every preset drawn.
         max_speed_change, max_angle_change, max_time_change, controller: the release
             residual's (``agents.residual.ReleaseResidualWrapper``).
+        base: ``"static"`` (an action is the correction itself) or ``"newton"`` (a residual
+            over the classical update's correction; module docstring).
         render_mode: ``None`` or ``"rgb_array"`` (module docstring).
         **env_kwargs: the throw env's other keyword arguments (``rules`` on the basket,
             reward weights, ...).
@@ -119,10 +133,12 @@ class ThrowArmMatchEnv(gym.Env):
         max_angle_change: float = 0.10,
         max_time_change: float = 0.016,
         controller: Controller = "joint",
+        base: str = "static",
         render_mode: str | None = None,
         **env_kwargs: Any,
     ):
         self.task = validation.choice("task", task, TASKS)
+        self.base = validation.choice("base", base, BASES)
         self.throws = validation.integer("throws", throws, minimum=1, maximum=MAX_THROWS)
         self.history = validation.integer(
             "history", self.throws - 1 if history is None else history, minimum=0
@@ -150,9 +166,9 @@ class ThrowArmMatchEnv(gym.Env):
             **env_kwargs,
         )
         self._residual = make(render_mode=render_mode, **self.residual_kwargs)
-        base = cast(ThrowArmEnv, self._residual.unwrapped)
+        throw_env = cast(ThrowArmEnv, self._residual.unwrapped)
         self.presets = names
-        density = float(physics_of(base).nominal_model.opt.density)
+        density = float(physics_of(throw_env).nominal_model.opt.density)
         for ranges in self._ranges.values():
             pert.check_air_density(ranges, density)
         self.names = observation_names(self.history)
@@ -168,6 +184,15 @@ class ThrowArmMatchEnv(gym.Env):
             [*context_high, float(max(self.throws - 1, 1)), *(entry_high * self.history)],
             dtype=np.float64,
         )
+        self._match_size = len(self._low)  # the entries before the base's
+        self._newton: Any = None
+        if self.base == "newton":
+            from agents.adaptive import NewtonAdaptivePolicy  # it reads this env's layout
+
+            self._newton = NewtonAdaptivePolicy(self, _as_base=True)
+            self.names = self.names + BASE_NAMES
+            self._low = np.append(self._low, [-1.0, -1.0, -1.0])
+            self._high = np.append(self._high, [1.0, 1.0, 1.0])
         self.observation_space = spaces.Box(self._low, self._high, dtype=np.float64)
         self.action_space = self._residual.action_space
         self._context: np.ndarray | None = None
@@ -227,13 +252,31 @@ class ThrowArmMatchEnv(gym.Env):
             raise RuntimeError("step() before reset(): call reset() first")
         if self._throw >= self.throws:
             raise RuntimeError("step() after the match ended; call reset() first")
+        action, base_action = self.throw_action(action)
         _, reward, _, _, info = self._residual.step(action)
+        if base_action is not None:
+            info["base_action"] = base_action
         terminated = self.record_throw(info)
         if not terminated:  # the next throw: same robot, a new target
             self._context, _ = self._residual.reset(options={"perturbation": self._perturbation})
         return self._observation(), float(reward), terminated, False, info
 
     # --- A match's bookkeeping (also what agents.vector_residual's match vector env uses) ----
+
+    def throw_action(self, action: Any) -> tuple[np.ndarray, np.ndarray | None]:
+        """The residual env's action for the agent's ``action``, and the base's (None with
+        ``base="static"``, where the action goes as it is): ``clip(a_base + a, -1, 1)``.
+
+        Raises:
+            ValueError: for an action that is not 3 finite numbers.
+        """
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (3,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"match action = {a.tolist()}: need 3 finite numbers in [-1, 1]")
+        if self._newton is None:
+            return a, None
+        base_action = self._newton(self._match_observation()).astype(np.float64)
+        return np.clip(base_action + np.clip(a, -1.0, 1.0), -1.0, 1.0), base_action
 
     def draw_robot(self, rng: np.random.Generator) -> tuple[str, pert.Perturbation, int]:
         """A new match's draws from its RNG, in order: the preset, the robot's perturbation,
@@ -275,13 +318,21 @@ class ThrowArmMatchEnv(gym.Env):
             return None
         return self._residual.render()
 
-    def _observation(self) -> np.ndarray:
+    def _match_observation(self) -> np.ndarray:
+        """The context and the history (the observation without the base's entries)."""
         assert self._context is not None
         parts: list[np.ndarray] = [self._context, np.array([min(self._throw, self.throws - 1)])]
         for j in range(self.history):
             parts.append(self._past[j] if j < len(self._past) else np.zeros(len(HISTORY_NAMES)))
         obs = np.concatenate(parts).astype(np.float64)
-        return np.clip(obs, self._low, self._high)
+        n = self._match_size
+        return np.clip(obs, self._low[:n], self._high[:n])
+
+    def _observation(self) -> np.ndarray:
+        obs = self._match_observation()
+        if self._newton is None:
+            return obs
+        return np.concatenate([obs, self._newton(obs).astype(np.float64)])
 
     def close(self) -> None:
         self._residual.close()

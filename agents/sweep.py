@@ -79,6 +79,8 @@ class Method:
     env: str = ""
     algo: Algo | None = None
     env_kwargs: str = ""
+    #: The match env's ``base`` (``agents.match.BASES``) the method trains and plays in.
+    base: str = "static"
 
     @property
     def trained(self) -> bool:
@@ -96,6 +98,14 @@ METHODS: dict[str, Method] = {
     ),
     "static_torque": Method(
         "static per-step residual (PPO)", "torque", env="ThrowArmResidual-v0", algo="ppo"
+    ),
+    "learned_newton_residual": Method(
+        "learned residual over the classical update (SAC)",
+        "match",
+        env="ThrowArmMatch-v0",
+        algo="sac",
+        env_kwargs="base=newton",
+        base="newton",
     ),
     "static_baseline_basket": Method("static baseline", "static", task="basket"),
     "newton_adaptive_basket": Method(
@@ -115,6 +125,15 @@ METHODS: dict[str, Method] = {
         env="ThrowArmMatch-v0",
         algo="sac",
         env_kwargs="task=basket",
+    ),
+    "learned_newton_residual_basket": Method(
+        "learned residual over the classical update (SAC)",
+        "match",
+        task="basket",
+        env="ThrowArmMatch-v0",
+        algo="sac",
+        env_kwargs="task=basket,base=newton",
+        base="newton",
     ),
 }
 
@@ -373,7 +392,12 @@ def evaluate_run(
         for condition in MATCH_CONDITIONS if conditions is None else conditions:
             preset, factor = MATCH_CONDITIONS[condition]
             overrides = None if factor is None else widened(factor, method.task)
-            kwargs: dict[str, Any] = {"task": method.task, "preset": preset, "throws": throws}
+            kwargs: dict[str, Any] = {
+                "task": method.task,
+                "preset": preset,
+                "throws": throws,
+                "base": method.base,
+            }
             if overrides is not None:
                 kwargs["perturbations"] = overrides
             env = gym.make("ThrowArmMatch-v0", **kwargs)

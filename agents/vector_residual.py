@@ -294,8 +294,17 @@ class MatchVectorEnv(VectorEnv):
         rewards = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)
         infos: dict[str, Any] = {}
-        for i, (_, total, info) in zip(arms, self.inner.throw(actions, arms), strict=True):
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (n, 3):
+            raise ValueError(f"match actions have shape {a.shape}: expected ({n}, 3)")
+        throw_actions = np.zeros((n, 3))
+        base_actions: dict[int, np.ndarray | None] = {}
+        for i in arms:  # the residual env's action (over the classical update's, if the base)
+            throw_actions[i], base_actions[i] = self.matches[i].throw_action(a[i])
+        for i, (_, total, info) in zip(arms, self.inner.throw(throw_actions, arms), strict=True):
             rewards[i] = total
+            if base_actions[i] is not None:
+                info["base_action"] = base_actions[i]
             terminated[i] = self.matches[i].record_throw(info)
             infos = self._add_info(infos, info, i)
         self._steps[arms] += 1

@@ -179,11 +179,39 @@ def test_widened_conditions_stay_physical():
     assert all(factor != 2.0 for _, factor in MATCH_CONDITIONS.values())
 
 
+@pytest.mark.parametrize("task", ["throw", "basket"])
+def test_a_zero_residual_over_the_newton_base_throws_as_newton(task):
+    """base="newton": the observation ends with the classical update's action, a zero action
+    throws exactly as NewtonAdaptivePolicy on the static base (every throw of a hard match),
+    and a non-zero action is added to it."""
+    static = gym.make("ThrowArmMatch-v0", task=task, preset="hard", throws=3)
+    over = gym.make("ThrowArmMatch-v0", task=task, preset="hard", throws=3, base="newton")
+    assert over.observation_space.shape == (len(observation_names(2)) + 3,)
+    newton = NewtonAdaptivePolicy(static)
+    obs_s, _ = static.reset(seed=11)
+    obs_o, _ = over.reset(seed=11)
+    for _ in range(3):
+        action = newton.predict(obs_s)[0]
+        np.testing.assert_array_equal(obs_o[-3:], action)
+        obs_s, reward_s, _, _, info_s = static.step(action)
+        obs_o, reward_o, _, _, info_o = over.step(np.zeros(3))
+        assert reward_s == reward_o and info_s["correction"] == info_o["correction"]
+        np.testing.assert_array_equal(obs_s, obs_o[:-3])
+    over.reset(seed=11)
+    _, _, _, _, info = over.step(np.array([0.5, 0.0, 0.0]))
+    max_speed_change = over.unwrapped.max_speed_change  # type: ignore[attr-defined]
+    assert info["correction"].speed_scale == pytest.approx(1.0 + 0.5 * max_speed_change)
+    with pytest.raises(ConfigError, match="base is 'newton'"):
+        NewtonAdaptivePolicy(over)
+
+
 def test_bad_match_arguments_are_refused():
     with pytest.raises(ValueError, match="task = 'golf'"):
         ThrowArmMatchEnv(task="golf")
     with pytest.raises(ValueError, match="throws = 0"):
         ThrowArmMatchEnv(throws=0)
+    with pytest.raises(ValueError, match="base = 'oracle'"):
+        ThrowArmMatchEnv(base="oracle")
     with pytest.raises(ValueError, match="preset = 'stormy'"):
         ThrowArmMatchEnv(preset=["nominal", "stormy"])
     with pytest.raises(ValueError, match="unknown keyword"):
