@@ -720,6 +720,8 @@ def _fmt(v: float) -> str:
 
 
 def report(values: dict[str, list[float]], elapsed: float, config: BenchConfig) -> str:
+    measured = dataclasses.replace(config, **_QUICK) if config.quick else config  # the counts
+
     def med(key: str) -> float:
         return statistics.median(values[key])
 
@@ -782,7 +784,7 @@ def report(values: dict[str, list[float]], elapsed: float, config: BenchConfig) 
         ("  share of wall time in gradient updates, 1 worker", "train1_update_share"),
         ("  share of wall time in gradient updates, 2 workers", "train2_update_share"),
         (
-            f"native vector env ({config.vector_envs} arms), baseline throws/s, 1 thread",
+            f"native vector env ({measured.vector_envs} arms), baseline throws/s, 1 thread",
             "vector1_rate",
         ),
         ("  the same throws as raw physics, throws/s", "vector_physics_rate"),
@@ -790,14 +792,14 @@ def report(values: dict[str, list[float]], elapsed: float, config: BenchConfig) 
         ("  throws/s / raw physics, the plans' time left out", "vector_vs_physics_unplanned"),
         ("  2 threads, throws/s", "vector2_rate"),
         (
-            f"release residual, native vector env ({config.residual_vector_envs} arms, 2 threads), "
+            f"release residual, native vector env ({measured.residual_vector_envs} arms, 2 threads), "
             "throws/s",
             "release_vector_rate",
         ),
         ("  2 SubprocVecEnv workers, throws/s", "release_workers_rate"),
         ("SAC training env steps/s, native vector env", "train_vector_rate"),
         ("  2 SubprocVecEnv workers", "train_workers_rate"),
-        (f"memory of a process with {config.memory_envs} arms (MB)", "memory_mb"),
+        (f"memory of a process with {measured.memory_envs} arms (MB)", "memory_mb"),
         ("  before the vector env was made (MB)", "memory_before_mb"),
         ("  per arm (MB)", "memory_per_arm_mb"),
     ]
