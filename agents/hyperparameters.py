@@ -21,8 +21,9 @@ import yaml
 from agents import ENVS
 from throw_env import validation
 
-Algo = Literal["sac", "ppo", "td3"]
-ALGOS: tuple[str, ...] = ("sac", "ppo", "td3")
+Algo = Literal["sac", "ppo", "td3", "ppo_lstm"]
+#: ``ppo_lstm`` is sb3-contrib's ``RecurrentPPO`` (RL Zoo's name for it): a policy with memory.
+ALGOS: tuple[str, ...] = ("sac", "ppo", "td3", "ppo_lstm")
 #: Envs that train here: the residual envs, and ThrowArm-v0 itself (from scratch).
 ENV_IDS: tuple[str, ...] = (*ENVS, "ThrowArm-v0", "ThrowArmBasket-v0")
 #: Envs with a base policy: their actor starts at a zero residual.
@@ -184,5 +185,9 @@ def algo_class(algo: str) -> Any:
     import stable_baselines3 as sb3
 
     validation.choice("algo", algo, ALGOS)
+    if algo == "ppo_lstm":
+        from sb3_contrib import RecurrentPPO
+
+        return RecurrentPPO
     classes: dict[str, Any] = {"sac": sb3.SAC, "ppo": sb3.PPO, "td3": sb3.TD3}
     return classes[algo]

@@ -99,6 +99,9 @@ METHODS: dict[str, Method] = {
     "static_torque": Method(
         "static per-step residual (PPO)", "torque", env="ThrowArmResidual-v0", algo="ppo"
     ),
+    "learned_adaptive_lstm": Method(
+        "learned adaptive (recurrent PPO, LSTM)", "match", env="ThrowArmMatch-v0", algo="ppo_lstm"
+    ),
     "learned_newton_residual": Method(
         "learned residual over the classical update (SAC)",
         "match",
@@ -400,6 +403,8 @@ def evaluate_run(
             }
             if overrides is not None:
                 kwargs["perturbations"] = overrides
+            if model is not None and method.kind == "match":
+                kwargs["history"] = match_history(model, method.base)
             env = gym.make("ThrowArmMatch-v0", **kwargs)
             play = _player(method, model, env, residual_env)
             rows = [play(EVAL_MATCH_SEED + k) for k in range(matches)]
@@ -413,6 +418,21 @@ def evaluate_run(
     return out
 
 
+def match_history(model: Any, base: str) -> int:
+    """The past throws a match policy's observation holds (the match env it trained in): read
+    from its observation's length, so that matches of any length play with its layout."""
+    from agents.match import BASE_NAMES, CONTEXT_NAMES, HISTORY_NAMES
+
+    extra = len(BASE_NAMES) if base == "newton" else 0
+    size = int(model.observation_space.shape[0]) - len(CONTEXT_NAMES) - extra
+    if size < 0 or size % len(HISTORY_NAMES):
+        raise ConfigError(
+            f"the model's observation has {model.observation_space.shape[0]} entries: not a "
+            f"ThrowArmMatch-v0 observation with base={base!r}"
+        )
+    return size // len(HISTORY_NAMES)
+
+
 Match = list[tuple[float, bool]]  # (landing error m, scored) per throw
 
 
@@ -424,20 +444,31 @@ def _player(method: Method, model: Any, env: Any, residual_env: Any) -> Callable
     if method.kind == "torque":
         return _torque_player(model, env, residual_env)
     act: Callable[[Any], Any]
+    # A recurrent policy's memory: its state, and whether the next call starts a match.
+    memory: dict[str, Any] = {"state": None, "start": True}
     if method.kind == "static":
         act = lambda obs: np.zeros(3, dtype=np.float32)  # noqa: E731
     elif method.kind == "newton":
         from agents.adaptive import NewtonAdaptivePolicy
 
         act = NewtonAdaptivePolicy(env)
+    elif method.kind == "release":  # a static residual sees only the throw's context
+        act = lambda obs: model.predict(obs[:4], deterministic=True)[0]  # noqa: E731
     else:
-        if method.kind == "release":  # a static residual sees only the throw's context
-            act = lambda obs: model.predict(obs[:4], deterministic=True)[0]  # noqa: E731
-        else:
-            act = lambda obs: model.predict(obs, deterministic=True)[0]  # noqa: E731
+
+        def act(obs: Any) -> Any:
+            action, memory["state"] = model.predict(
+                obs,
+                state=memory["state"],
+                episode_start=np.array([memory["start"]]),
+                deterministic=True,
+            )
+            memory["start"] = False
+            return action
 
     def play(seed: int) -> Match:
         obs, _ = env.reset(seed=seed)
+        memory.update(state=None, start=True)
         row: Match = []
         play_episode(
             env,

@@ -22,9 +22,12 @@ import agents
 from agents.adaptive import NewtonAdaptivePolicy
 from agents.conditions import MATCH_CONDITIONS
 from agents.match import OFFSET_SCALE, ThrowArmMatchEnv, observation_names
+from agents.models import load_model
 from agents.sweep import (
+    METHODS,
     RunSpec,
     SweepConfig,
+    _player,
     missing_conditions,
     plan_runs,
     probe_address,
@@ -443,3 +446,19 @@ def test_a_match_with_a_short_swing_limit_releases_every_throw_or_is_refused():
             _, _, terminated, _, info = env.step(np.zeros(3))
             assert "release_time" in info, (seed, info["throw"], info["perturbation"])
             assert info["release_time"] < 0.62
+
+
+def test_a_recurrent_policy_plays_matches_with_its_memory_reset_at_each(tmp_path):
+    """learned_adaptive_lstm (sb3-contrib's RecurrentPPO): a tiny training past its first
+    rollout, then held-out matches, with the LSTM state carried from throw to throw and reset
+    at each match: replaying a match from a fresh state gives the same throws."""
+    spec = RunSpec("learned_adaptive_lstm", 0, 150, matches=1, throws=2, n_envs=1)
+    done = run_one(spec, str(tmp_path))
+    evaluation = json.loads((tmp_path / spec.name / "evaluation.json").read_text())
+    assert done["seed"] == 0 and len(evaluation["realistic"]["error"]) == 1
+    model = load_model(tmp_path / spec.name / "model.zip")
+    assert type(model).__name__ == "RecurrentPPO" and model._n_updates > 0
+    env = gym.make("ThrowArmMatch-v0", preset="realistic", throws=3, history=4)  # trained: 5
+    play = _player(METHODS["learned_adaptive_lstm"], model, env, None)
+    after_another = (play(7), play(8))[1]
+    assert play(8) == after_another  # no memory carried over from match 7
