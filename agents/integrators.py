@@ -62,6 +62,8 @@ TASKS: dict[str, tuple[str, Path]] = {
 #: needs next to it.
 _ARM_XML = "arm.xml"
 _SCENE_FILES = (_ARM_XML, MODEL_PATH.name, BASKET_SCENE_PATH.name)
+#: The basket's ball, m (ITTF: 40 mm across; throw_env/assets/basket_scene.xml).
+TABLE_TENNIS_BALL_RADIUS = 0.02
 #: The issue's accuracy bound: median error from the reference, m.
 MEDIAN_BOUND = 0.05e-3
 
@@ -287,6 +289,18 @@ def play(
 
 
 @dataclasses.dataclass(frozen=True)
+class OutcomeChange:
+    """A basket throw whose outcome differs from the reference's: its seed, both outcomes, the
+    reference's offset and the offsets' difference (m; None without both)."""
+
+    seed: int
+    reference: str | None
+    outcome: str | None
+    reference_offset: float | None
+    offset_difference: float | None
+
+
+@dataclasses.dataclass(frozen=True)
 class Comparison:
     """One setting's throws against the reference's (same seeds), for one task and preset.
 
@@ -311,6 +325,7 @@ class Comparison:
     unstable: int
     cost: float
     release_grid: float | None = None  # s: the gripper delay's common grid, if one was imposed
+    changes: tuple[OutcomeChange, ...] = ()  # basket: the throws whose outcome differs
 
 
 def compare(
@@ -332,6 +347,7 @@ def compare(
         errors, unmatched, level = [], 0, 0
         outcome = scored = plans = 0
         shift = 0.0
+        changes = []
         for a, b in zip(throws, ref, strict=True):
             if task == "point":
                 pa, pb = a.landing_point, b.landing_point
@@ -347,6 +363,17 @@ def compare(
                     errors.append(abs(a.offset - b.offset))
                 outcome += a.outcome != b.outcome
                 scored += a.scored != b.scored
+                if a.outcome != b.outcome or a.scored != b.scored:
+                    diff = None if a.offset is None or b.offset is None else a.offset - b.offset
+                    changes.append(
+                        OutcomeChange(
+                            a.seed,
+                            b.outcome,
+                            a.outcome,
+                            b.offset,
+                            None if diff is None else abs(diff),
+                        )
+                    )
             plans += a.planned_release != b.planned_release
             if a.release_time is not None and b.release_time is not None:
                 shift = max(shift, abs(a.release_time - b.release_time))
@@ -371,6 +398,7 @@ def compare(
                     a.seconds / b.seconds for a, b in zip(throws, now, strict=True)
                 ),
                 release_grid=release_grid,
+                changes=tuple(changes),
             )
         )
     return rows
@@ -530,20 +558,69 @@ def table(rows: Sequence[Comparison], task: str) -> str:
     return markdown_table(header, body)
 
 
+def failures(rows: Sequence[Comparison], setting: Setting) -> list[str]:
+    """What keeps ``setting`` from passing the rule over ``rows`` (:func:`passes`), in words."""
+    mine = [r for r in rows if r.setting == setting]
+    out = []
+    over = [r for r in mine if not r.median_error <= MEDIAN_BOUND]
+    if over:
+        out.append(
+            f"median > {MEDIAN_BOUND * 1e3:g} mm in {len(over)} of {len(mine)} task x preset rows"
+        )
+    outcomes = sum(r.outcome_differs for r in mine)
+    scored = sum(r.scored_differs for r in mine)
+    if outcomes or scored:
+        out.append(f"outcome differs on {outcomes} basket throws ({scored} scored vs not)")
+    unmatched = sum(r.unmatched for r in mine)
+    if unmatched:
+        out.append(f"{unmatched} throws land in one and not the other")
+    return out
+
+
 def _summary(rows: Sequence[Comparison]) -> str:
     body = []
     for s in dict.fromkeys(r.setting for r in rows):
         mine = [r for r in rows if r.setting == s]
+        verdict = "-" if s == REFERENCE else "; ".join(failures(rows, s)) or "passes"
         body.append(
             [
                 s.label,
                 f"{mean_cost(rows, s):.2f}",
                 _mm(max(r.median_error for r in mine)),
                 str(sum(r.outcome_differs for r in mine if r.task == "basket")),
-                "-" if s in (REFERENCE, CURRENT) else "yes" if passes(rows, s) else "no",
+                verdict,
             ]
         )
-    header = ["setting", "cost (mean)", "worst median (mm)", "basket outcomes differing", "passes"]
+    header = ["setting", "cost (mean)", "worst median (mm)", "basket outcomes differing", "rule"]
+    return markdown_table(header, body)
+
+
+def _changes_table(rows: Sequence[Comparison]) -> str:
+    def mm(x: float | None) -> str:
+        return "-" if x is None else _mm(abs(x)) if x == 0 else f"{x * 1e3:+.2f}"
+
+    body = [
+        [
+            "as played" if r.release_grid is None else f"{r.release_grid * 1e3:g} ms grid",
+            f"`{r.preset}`",
+            r.setting.label,
+            str(c.seed),
+            f"{c.reference} -> {c.outcome}",
+            mm(c.reference_offset),
+            "-" if c.offset_difference is None else _mm(c.offset_difference),
+        ]
+        for r in rows
+        for c in r.changes
+    ]
+    header = [
+        "release",
+        "preset",
+        "setting",
+        "seed",
+        "reference -> setting",
+        "reference offset (mm)",
+        "offset difference, absolute (mm)",
+    ]
     return markdown_table(header, body)
 
 
@@ -551,6 +628,7 @@ def report(rows: Sequence[Comparison], elapsed: float, config: StudyConfig) -> s
     """The markdown report: the decision, the tables and what they mean."""
     as_played = [r for r in rows if r.release_grid is None]
     common = integration_rows(rows)
+    graze = hurocup.rules_named(config.rules).hoop_radius - TABLE_TENNIS_BALL_RADIUS
     _, why = decide(as_played)
     alone = [
         s.label
@@ -670,6 +748,20 @@ def report(rows: Sequence[Comparison], elapsed: float, config: StudyConfig) -> s
         "the ratios are nearer 1 than the physics alone would be.",
         "",
         *sections,
+        *(
+            [
+                "## Basket outcomes that differ from the reference",
+                "",
+                "Offsets are signed (positive long). A ball whose centre comes down about "
+                f"{graze * 1e3:.0f} mm short of the hoop's centre (the hoop's radius less the "
+                "ball's) grazes the near rim: there microns decide `swish` or `rim_in`.",
+                "",
+                _changes_table(rows),
+                "",
+            ]
+            if any(r.changes for r in rows)
+            else []
+        ),
         *(["## Anomalies", "", *anomalies, ""] if anomalies else []),
     ]
     return "\n".join(lines)
