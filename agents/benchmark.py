@@ -710,6 +710,33 @@ def run(config: BenchConfig) -> tuple[dict[str, list[float]], float]:
     return values, time.time() - t0
 
 
+#: The integrator study's report (``scripts/integrator_study.py``), whose decision the
+#: benchmark report carries.
+INTEGRATOR_REPORT = Path("docs/results/integrators.md")
+
+
+def integrator_section(path: Path = INTEGRATOR_REPORT) -> list[str]:
+    """The integrator study's provenance line and its "Decision" section, as the report at
+    ``path`` (relative to the repository) has them: the integrator the physics runs with is
+    part of what the speed figures mean. Empty if there is no report."""
+    from agents.reporting import ROOT
+
+    full = path if path.is_absolute() else ROOT / path
+    if not full.is_file():
+        return []
+    lines = full.read_text().splitlines()
+    made = next((line for line in lines if line.startswith("Made by")), "")
+    start = lines.index("## Decision") + 1 if "## Decision" in lines else len(lines)
+    end = next((k for k in range(start, len(lines)) if lines[k].startswith("## ")), len(lines))
+    provenance = (made[0].lower() + made[1:]).rstrip(".") if made else "no provenance line"
+    return [
+        "## The integrator",
+        "",
+        f"From [{path.name}]({path.name}) ({provenance}):",
+        *lines[start:end],
+    ]
+
+
 def _fmt(v: float) -> str:
     if not math.isfinite(v):
         return "n/a"
@@ -827,5 +854,6 @@ def report(values: dict[str, list[float]], elapsed: float, config: BenchConfig) 
             ["figure", "median [min, max]"], [[label, cell(key)] for label, key in parts]
         ),
         "",
+        *integrator_section(),
     ]
     return "\n".join(lines)
