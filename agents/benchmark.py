@@ -329,12 +329,13 @@ def measure_vector(fx: _Fixtures, c: BenchConfig, r: int) -> Figures:
     same throws as raw physics on one thread."""
     out: Figures = {}
     for threads in (1, 2) if r % 2 == 0 else (2, 1):
-        elapsed, plans, logs = _vector_throws(fx.vectors[threads], fx.vector_policy, c.seed)
-        out[f"vector{threads}_rate"] = c.vector_envs / elapsed
+        vec = fx.vectors[threads]
+        elapsed, plans, logs = _vector_throws(vec, fx.vector_policy, c.seed)
+        out[f"vector{threads}_rate"] = vec.num_envs / elapsed
         out[f"vector{threads}_plan_share"] = plans / elapsed
         if threads == 1:
             raw, _ = _replay(fx, logs)
-            out["vector_physics_rate"] = c.vector_envs / raw
+            out["vector_physics_rate"] = vec.num_envs / raw
     out["vector_vs_physics"] = out["vector1_rate"] / out["vector_physics_rate"]
     out["vector_vs_physics_unplanned"] = out["vector_vs_physics"] / (
         1.0 - out["vector1_plan_share"]
@@ -346,7 +347,7 @@ def measure_vector(fx: _Fixtures, c: BenchConfig, r: int) -> Figures:
 def measure_release_vector(fx: _Fixtures, c: BenchConfig, r: int) -> Figures:
     """Release residual throws/s: the native vector env (2 threads) against the single env in
     two SubprocVecEnv workers, on the same number of throws."""
-    n = c.residual_vector_envs
+    n = fx.release_vector.num_envs
     rng = np.random.default_rng(c.seed + r)
     actions = rng.uniform(-1.0, 1.0, size=(n, 3)).astype(np.float32)
     fx.release_vector.reset(seed=c.seed + r)
