@@ -28,6 +28,7 @@ from agents.sweep import (
     RunSpec,
     SweepConfig,
     _player,
+    evaluate_run,
     missing_conditions,
     plan_runs,
     probe_address,
@@ -450,15 +451,20 @@ def test_a_match_with_a_short_swing_limit_releases_every_throw_or_is_refused():
 
 def test_a_recurrent_policy_plays_matches_with_its_memory_reset_at_each(tmp_path):
     """learned_adaptive_lstm (sb3-contrib's RecurrentPPO): a tiny training past its first
-    rollout, then held-out matches, with the LSTM state carried from throw to throw and reset
-    at each match: replaying a match from a fresh state gives the same throws."""
+    rollout (a gradient step), then held-out matches, with the LSTM state carried from throw
+    to throw and reset at each match: a match played after another equals it played first."""
+    method = METHODS["learned_adaptive_lstm"]
     spec = RunSpec("learned_adaptive_lstm", 0, 150, matches=1, throws=2, n_envs=1)
-    done = run_one(spec, str(tmp_path))
-    evaluation = json.loads((tmp_path / spec.name / "evaluation.json").read_text())
-    assert done["seed"] == 0 and len(evaluation["realistic"]["error"]) == 1
+    config = dataclasses.replace(
+        train_config(spec, tmp_path / spec.name), eval_freq=150, eval_episodes=1
+    )
+    record = train(config, argv=[])
+    assert record.status == "finished"
     model = load_model(tmp_path / spec.name / "model.zip")
     assert type(model).__name__ == "RecurrentPPO" and model._n_updates > 0
+    evaluation = evaluate_run(method, tmp_path / spec.name / "model.zip", 2, 3, ["realistic"])
+    assert len(evaluation["realistic"]["error"]) == 2
     env = gym.make("ThrowArmMatch-v0", preset="realistic", throws=3, history=4)  # trained: 5
-    play = _player(METHODS["learned_adaptive_lstm"], model, env, None)
+    play = _player(method, model, env, None)
     after_another = (play(7), play(8))[1]
     assert play(8) == after_another  # no memory carried over from match 7

@@ -52,7 +52,6 @@ def _tiny(env: str, algo: str, tmp_path, **kwargs) -> TrainConfig:
         ("ThrowArmResidual-v0", "sac", None),
         ("ThrowArmResidual-v0", "ppo", None),
         ("ThrowArmBasketReleaseResidual-v0", "sac", None),
-        ("ThrowArmMatch-v0", "ppo_lstm", None),  # sb3-contrib's RecurrentPPO
     ],
 )
 def test_a_tiny_run_takes_gradient_steps_and_saves_a_loadable_model(

@@ -87,6 +87,18 @@ class Episode:
     done: bool = False
     peak_torque: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0])
 
+    def note_held_step(self, applied: tuple[float, float], elbow_angle: float | None) -> None:
+        """A step that began with the ball held: its torques (N m) raise the peaks; if it also
+        ended held, its elbow angle (rad) may lower the episode's smallest."""
+        peak = self.peak_torque
+        t1, t2 = abs(applied[0]), abs(applied[1])
+        if t1 > peak[0]:
+            peak[0] = t1
+        if t2 > peak[1]:
+            peak[1] = t2
+        if elbow_angle is not None and elbow_angle < self.min_elbow_angle:
+            self.min_elbow_angle = elbow_angle
+
 
 class ThrowArmEnv(MujocoEnv, utils.EzPickle):
     r"""
@@ -363,16 +375,9 @@ class ThrowArmEnv(MujocoEnv, utils.EzPickle):
         physics = self.physics
         released_now = held and physics.released
         if held:
-            peak = episode.peak_torque
-            t1, t2 = abs(applied[0]), abs(applied[1])
-            if t1 > peak[0]:
-                peak[0] = t1
-            if t2 > peak[1]:
-                peak[1] = t2
+            episode.note_held_step(applied, None if released_now else physics.elbow_angle)
         if released_now:
             episode.release = physics.release_state
-        elif held:
-            episode.min_elbow_angle = min(episode.min_elbow_angle, physics.elbow_angle)
         if physics.released and not self._flight_over(episode):
             self._follow_flight(episode, released_now)
         # MuJoCo resets the state (time included) when it meets a NaN, infinite or huge

@@ -298,13 +298,7 @@ class ThrowArmVectorEnv(VectorEnv):
                 and physics.state_is_finite()
                 and physics.time < swing_end
             ):
-                peak = episode.peak_torque
-                t1, t2 = abs(applied[0]), abs(applied[1])
-                if t1 > peak[0]:
-                    peak[0] = t1
-                if t2 > peak[1]:
-                    peak[1] = t2
-                episode.min_elbow_angle = min(episode.min_elbow_angle, physics.elbow_angle)
+                episode.note_held_step(applied, physics.elbow_angle)
                 physics.arm_state(self._obs[i])
             else:
                 # The single env reports its last sound observation after a blow-up: the
