@@ -1,6 +1,6 @@
-"""Many per-throw release residuals in one call: a native Gymnasium ``VectorEnv`` of
-``ThrowArmReleaseResidual-v0`` (and its basket form), and an SB3 ``VecEnv`` over any native
-vector env.
+"""Many throws per Python call above the baseline: native Gymnasium ``VectorEnv`` s of
+``ThrowArmReleaseResidual-v0`` (and its basket form) and of ``ThrowArmMatch-v0``
+(:class:`MatchVectorEnv`), and an SB3 ``VecEnv`` over any native vector env.
 
 :class:`ReleaseResidualVectorEnv` runs ``num_envs`` throws per ``step``: each arm's residual
 action becomes its release correction and its plan, then the baseline's batched path
