@@ -230,9 +230,7 @@ def measure_throws(fx: _Fixtures, c: BenchConfig, r: int) -> Figures:
             if action[2] > 0 and log.release_step < 0:
                 log.release_step = len(log.ctrl) - 1
                 release += tb - ta
-                log.ctrl += [np.zeros(2)] * round(
-                    (info["sim_time"] - info["release_time"]) / physics.control_dt - 1
-                )
+                log.ctrl += [np.zeros(2)] * _flight_steps(info, physics.control_dt)
             else:
                 swing, swing_steps = swing + tb - ta, swing_steps + 1
             if terminated or truncated:
@@ -257,6 +255,12 @@ def measure_throws(fx: _Fixtures, c: BenchConfig, r: int) -> Figures:
         "raw_release_ms": raw_release / n * 1e3,
         "flight_cost": release / raw_release,
     }
+
+
+def _flight_steps(info: dict[str, Any], control_dt: float) -> int:
+    """Control steps of a releasing step's flight after the one that released, for the replay:
+    the time from release to the episode's end (s), less that step."""
+    return round((info["sim_time"] - info["release_time"]) / control_dt - 1)
 
 
 def _replay(fx: _Fixtures, logs: Sequence[_ThrowLog]) -> tuple[float, float]:
@@ -314,10 +318,7 @@ def _vector_throws(
             if actions[i, 2] > 0 and log.release_step < 0:
                 log.release_step = len(log.ctrl) - 1
                 if result is not None and "release_time" in result[4]:
-                    info = result[4]
-                    control_dt = vec.envs[i].dt
-                    flight = round((info["sim_time"] - info["release_time"]) / control_dt - 1)
-                    log.ctrl += [np.zeros(2)] * flight
+                    log.ctrl += [np.zeros(2)] * _flight_steps(result[4], vec.envs[i].dt)
             if result is None or not (result[2] or result[3]):
                 still.append(i)
         active = still

@@ -34,7 +34,13 @@ from baselines.policy import Controller
 from throw_env.errors import ConfigError
 from throw_env.throw_arm_basket_v0 import ThrowArmBasketEnv
 from throw_env.throw_arm_v0 import ThrowArmEnv
-from throw_env.vector import ThrowArmVectorEnv, check_autoreset_mode, seeds_of
+from throw_env.vector import (
+    ThrowArmVectorEnv,
+    check_autoreset_mode,
+    reset_mask_of,
+    robots_of,
+    seeds_of,
+)
 
 
 class ReleaseResidualVectorEnv(VectorEnv):
@@ -271,13 +277,8 @@ class MatchVectorEnv(VectorEnv):
         gives the robot of every throw, as the single match env's option)."""
         n = self.num_envs
         options = dict(options or {})
-        mask = np.asarray(options.pop("reset_mask", np.ones(n, dtype=bool)))
-        if mask.shape != (n,) or mask.dtype != np.bool_:
-            raise ValueError(f"reset_mask must be a bool array of shape ({n},)")
-        given = options.pop("perturbation", None)
-        givens = list(given) if isinstance(given, list | tuple) else [given] * n
-        if len(givens) != n:
-            raise ValueError(f"reset option 'perturbation' lists {len(givens)} robots for {n} arms")
+        mask = reset_mask_of(options, n)
+        givens = robots_of(options.pop("perturbation", None), n)
         seeds = seeds_of(seed, n)
         obs, infos = self._new_matches(mask, seeds, givens, options)
         self._started = True
@@ -407,7 +408,7 @@ class SB3VecEnv(VecEnv):
         self._actions: np.ndarray | None = None
 
     def reset(self) -> np.ndarray:
-        seeds = [s for s in self._seeds]
+        seeds = list(self._seeds)
         seed = None if all(s is None for s in seeds) else seeds
         obs, infos = self.vector_env.reset(seed=seed)
         self._reset_seeds()

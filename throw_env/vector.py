@@ -165,12 +165,7 @@ class ThrowArmVectorEnv(VectorEnv):
         ``basket_distance`` of shape ``(num_envs,)``, a list of ``num_envs`` perturbations)."""
         n = self.num_envs
         options = dict(options or {})
-        mask = np.asarray(options.pop("reset_mask", np.ones(n, dtype=bool)))
-        if mask.shape != (n,) or mask.dtype != np.bool_:
-            raise ValueError(
-                f"reset_mask has shape {mask.shape} and dtype {mask.dtype}: expected a bool "
-                f"array of shape ({n},)"
-            )
+        mask = reset_mask_of(options, n)
         if not self._started and not mask.all():
             raise ValueError("the first reset must reset every arm: reset_mask must be all True")
         seeds = seeds_of(seed, n)
@@ -343,13 +338,8 @@ class ThrowArmVectorEnv(VectorEnv):
         mine: dict[str, Any] = {}
         n = self.num_envs
         for key, value in options.items():
-            if key == "perturbation" and isinstance(value, list | tuple):
-                if len(value) != n:
-                    raise ValueError(
-                        f"reset option 'perturbation' lists {len(value)} robots for {n} arms: "
-                        "give one robot for all, or a list of one per arm"
-                    )
-                mine[key] = value[i]
+            if key == "perturbation":
+                mine[key] = robots_of(value, n)[i]
             elif key in _OPTION_NDIM and np.ndim(value) == _OPTION_NDIM[key] + 1:
                 if len(value) != n:
                     raise ValueError(
@@ -403,6 +393,39 @@ def _positive_int(name: str, value: Any) -> int:
         return validation.integer(name, value, minimum=1)
     except ValueError as exc:
         raise ConfigError(str(exc)) from exc
+
+
+def reset_mask_of(options: dict[str, Any], n: int) -> np.ndarray:
+    """Pop a vector reset's ``reset_mask`` from ``options``: a bool array of shape ``(n,)``
+    (default: every arm).
+
+    Raises:
+        ValueError: naming its shape and dtype, if it is not one.
+    """
+    mask = np.asarray(options.pop("reset_mask", np.ones(n, dtype=bool)))
+    if mask.shape != (n,) or mask.dtype != np.bool_:
+        raise ValueError(
+            f"reset_mask has shape {mask.shape} and dtype {mask.dtype}: expected a bool "
+            f"array of shape ({n},)"
+        )
+    return mask
+
+
+def robots_of(value: Any, n: int) -> list[Any]:
+    """A vector reset's ``perturbation`` option as one robot per arm: a list or tuple is one
+    per arm, anything else (a ``Perturbation``, a dict, None) is for all.
+
+    Raises:
+        ValueError: for a list of another length than ``n``.
+    """
+    if not isinstance(value, list | tuple):
+        return [value] * n
+    if len(value) != n:
+        raise ValueError(
+            f"reset option 'perturbation' lists {len(value)} robots for {n} arms: give one "
+            "robot for all, or a list of one per arm"
+        )
+    return list(value)
 
 
 def seeds_of(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
