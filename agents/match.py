@@ -35,7 +35,12 @@ The release residual's: ``[-1, 1]^3``, scaled by ``max_speed_change``, ``max_ang
 -1, 1)``: a zero action throws exactly as ``NewtonAdaptivePolicy`` would (residual policy
 learning one level up: the learned policy adds only what the misses teach it). The
 reward is the throw's (ThrowArm-v0's, or the basket's, with the residual envs' weights: 1 per
-cm of landing error, 1 for a hit). The episode terminates after the last throw.
+cm of landing error, 1 for a hit). On the basket, ``reward="points"`` pays what the laws pay,
+``info["points"]`` (2 for a basket anywhere the arm can throw from), with
+``points_shaping`` points per cm of landing error as shaping (default
+:data:`POINTS_SHAPING`; 0 for the points alone) and the throw env's penalty for no release:
+``reward = points - points_shaping * landing_error_cm + reward_no_release``. The episode
+terminates after the last throw.
 
 ## Rendering
 ``render_mode="rgb_array"`` (or ``"rgb_array_list"`` through ``gym.make``) renders the throw env
@@ -52,6 +57,7 @@ holds ``match_preset`` and ``throw`` (the index) on every step, and the inner th
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, cast
 
@@ -80,6 +86,13 @@ CONTEXT_NAMES = ("target_x", "target_z", "q_shoulder", "q_elbow", "throw")
 BASES = ("static", "newton")
 #: The observation's last entries with ``base="newton"``: the classical update's action.
 BASE_NAMES = ("base_speed", "base_angle", "base_time")
+#: What a throw's reward pays: the residual env's own reward (1 per cm of landing error, 1 for
+#: a hit), or, on the basket, the laws' points with the landing error as shaping.
+REWARDS = ("landing", "points")
+#: The shaping per cm of landing error, in points, that ``reward="points"`` uses by default:
+#: a 2-point basket is worth 10 cm of it, so a miss by any margin never pays like a basket,
+#: while a throw that scores anyway still learns to aim nearer the hoop's centre.
+POINTS_SHAPING = 0.2
 HISTORY_NAMES = (
     "target_x", "target_z", "speed", "angle", "time", "offset_x_cm", "offset_z_cm", "landed"
 )  # fmt: skip
@@ -108,6 +121,9 @@ class ThrowArmMatchEnv(gym.Env):
             residual's (``agents.residual.ReleaseResidualWrapper``).
         base: ``"static"`` (an action is the correction itself) or ``"newton"`` (a residual
             over the classical update's correction; module docstring).
+        reward: ``"landing"`` (the residual env's reward) or ``"points"`` (the basket only:
+            the laws' points, module docstring).
+        points_shaping: with ``reward="points"``, points per cm of landing error (>= 0).
         render_mode: ``None`` or ``"rgb_array"`` (module docstring).
         **env_kwargs: the throw env's other keyword arguments (``rules`` on the basket,
             reward weights, ...).
@@ -134,11 +150,20 @@ class ThrowArmMatchEnv(gym.Env):
         max_time_change: float = 0.016,
         controller: Controller = "joint",
         base: str = "static",
+        reward: str = "landing",
+        points_shaping: float = POINTS_SHAPING,
         render_mode: str | None = None,
         **env_kwargs: Any,
     ):
         self.task = validation.choice("task", task, TASKS)
         self.base = validation.choice("base", base, BASES)
+        self.reward = validation.choice("reward", reward, REWARDS)
+        if self.reward == "points" and self.task != "basket":
+            raise ValueError(
+                f"reward = 'points' with task = {task!r}: only the basket scores points; "
+                "use reward = 'landing' for the point target"
+            )
+        self.points_shaping = validation.non_negative("points_shaping", points_shaping)
         self.throws = validation.integer("throws", throws, minimum=1, maximum=MAX_THROWS)
         self.history = validation.integer(
             "history", self.throws - 1 if history is None else history, minimum=0
@@ -259,7 +284,7 @@ class ThrowArmMatchEnv(gym.Env):
         terminated = self.record_throw(info)
         if not terminated:  # the next throw: same robot, a new target
             self._context, _ = self._residual.reset(options={"perturbation": self._perturbation})
-        return self._observation(), float(reward), terminated, False, info
+        return self._observation(), self.throw_reward(float(reward), info), terminated, False, info
 
     # --- A match's bookkeeping (also what agents.vector_residual's match vector env uses) ----
 
@@ -277,6 +302,16 @@ class ThrowArmMatchEnv(gym.Env):
             return a, None
         base_action = self._newton(self._match_observation()).astype(np.float64)
         return np.clip(base_action + np.clip(a, -1.0, 1.0), -1.0, 1.0), base_action
+
+    def throw_reward(self, residual_reward: float, info: dict[str, Any]) -> float:
+        """A throw's reward: the residual env's ``residual_reward`` with ``reward="landing"``,
+        else the laws' points with the shaping (module docstring), from the throw's final
+        ``info``."""
+        if self.reward == "landing":
+            return residual_reward
+        error = float(info["landing_error"])  # m; inf without a landing (no release)
+        shaping = self.points_shaping * OFFSET_SCALE * error if math.isfinite(error) else 0.0
+        return float(info["points"]) - shaping + float(info["reward_no_release"])
 
     def draw_robot(self, rng: np.random.Generator) -> tuple[str, pert.Perturbation, int]:
         """A new match's draws from its RNG, in order: the preset, the robot's perturbation,

@@ -20,7 +20,8 @@ interrupted sweep resumes. The report (``agents.match_report``) is built from th
 
 Conditions (:data:`MATCH_CONDITIONS`): the presets, and held-out ones no training used: every
 realistic range widened 1.5 and 2.5 times about its nominal value
-(``throw_env.perturbations.widened``, :data:`agents.conditions.MATCH_CONDITIONS`).
+(``throw_env.perturbations.widened``), and the nominal robot with one large bias (a joint
+damping and a bus delay beyond every training range; :data:`agents.conditions.MATCH_CONDITIONS`).
 (Widened twice is the ``"hard"`` preset itself, which the learned adaptive policy trains on:
 its row is the hard row.)
 A finished run that lacks a condition (one added to :data:`MATCH_CONDITIONS` after it ran) is
@@ -127,7 +128,7 @@ METHODS: dict[str, Method] = {
         task="basket",
         env="ThrowArmMatch-v0",
         algo="sac",
-        env_kwargs="task=basket",
+        env_kwargs="task=basket,reward=points",
     ),
     "learned_newton_residual_basket": Method(
         "learned residual over the classical update (SAC)",
@@ -135,7 +136,7 @@ METHODS: dict[str, Method] = {
         task="basket",
         env="ThrowArmMatch-v0",
         algo="sac",
-        env_kwargs="task=basket,base=newton",
+        env_kwargs="task=basket,base=newton,reward=points",
         base="newton",
     ),
 }
@@ -382,7 +383,6 @@ def evaluate_run(
     import gymnasium as gym
 
     from agents.models import load_model
-    from throw_env.perturbations import widened
 
     model = None
     if method.trained:  # loaded once for every condition
@@ -393,11 +393,11 @@ def evaluate_run(
     out: dict[str, Any] = {}
     try:
         for condition in MATCH_CONDITIONS if conditions is None else conditions:
-            preset, factor = MATCH_CONDITIONS[condition]
-            overrides = None if factor is None else widened(factor, method.task)
+            robots = MATCH_CONDITIONS[condition]
+            overrides = robots.perturbations(method.task)
             kwargs: dict[str, Any] = {
                 "task": method.task,
-                "preset": preset,
+                "preset": robots.preset,
                 "throws": throws,
                 "base": method.base,
             }

@@ -180,7 +180,33 @@ def test_widened_conditions_stay_physical():
     env.step(np.zeros(3))
     # widened twice is the hard preset, a training condition: not held out
     assert widened(2.0) == PRESETS["hard"]
-    assert all(factor != 2.0 for _, factor in MATCH_CONDITIONS.values())
+    assert all(robots.factor != 2.0 for robots in MATCH_CONDITIONS.values())
+
+
+def test_the_points_reward_pays_the_laws_points_with_the_shaping():
+    """reward="points": a throw earns its points minus points_shaping per cm of landing error
+    (the same throws as the landing reward's: only the reward differs), on the basket only."""
+    settings: dict[str, Any] = {"task": "basket", "preset": "hard", "throws": 5}
+    landing = gym.make("ThrowArmMatch-v0", **settings)
+    points = gym.make("ThrowArmMatch-v0", reward="points", points_shaping=0.5, **settings)
+    landing.reset(seed=3)
+    points.reset(seed=3)
+    rng = np.random.default_rng(1)
+    paid = set()
+    for _ in range(5):
+        action = rng.uniform(-1, 1, 3)
+        _, r_landing, *_, info = landing.step(action)
+        _, r_points, *_, info_p = points.step(action)
+        assert info_p["landing_error"] == info["landing_error"]  # the same throw
+        cm = 100.0 * info["landing_error"]
+        assert r_points == pytest.approx(info["points"] - 0.5 * cm)
+        assert r_landing < info["points"] / 2 - cm + 1e-9  # 1 per basket, 1 per cm, the ctrl cost
+        paid.add(info["points"])
+    assert paid == {0, 2}  # a hard robot with random corrections both scores and misses
+    with pytest.raises(ValueError, match="only the basket scores points"):
+        gym.make("ThrowArmMatch-v0", reward="points")
+    with pytest.raises(ValueError, match="points_shaping"):
+        gym.make("ThrowArmMatch-v0", task="basket", reward="points", points_shaping=-1.0)
 
 
 @pytest.mark.parametrize("task", ["throw", "basket"])

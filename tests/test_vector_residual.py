@@ -93,7 +93,7 @@ def test_the_sb3_adapter_steps_as_dummy_vec_env() -> None:
     "settings",
     [
         {"task": "throw", "throws": 3},
-        {"task": "basket", "throws": 2, "preset": ["nominal", "hard"]},
+        {"task": "basket", "throws": 2, "preset": ["nominal", "hard"], "reward": "points"},
     ],
 )
 def test_each_match_is_the_single_match_env_with_its_seed(settings: dict[str, Any]) -> None:
