@@ -25,8 +25,10 @@ from agents.reporting import RESULTS_DIR, Provenance, markdown_table, write_atom
 from agents.sweep import METHODS
 from throw_env.errors import ConfigError
 
-#: Bootstrap resamples for every interval.
-REPS = 2000
+#: Bootstrap resamples for every interval (rliable's default, as its README uses it).
+REPS = 50_000
+#: Bootstrap resamples for the performance profiles' bands (rliable's default there).
+PROFILE_REPS = 2000
 
 
 def load_runs(sweep_dir: Path) -> list[dict[str, Any]]:
@@ -81,22 +83,36 @@ def run_scores(run: dict[str, Any], condition: str) -> dict[str, float]:
     return out
 
 
-def _iqm_interval(values: np.ndarray, seed: int) -> tuple[float, float, float]:
-    """rliable's IQM over runs (one task) and its 95 % stratified-bootstrap interval."""
-    from rliable import library as rly
-    from rliable import metrics
+def _iqm_intervals(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """rliable's IQM of one method's ``(runs, conditions)`` matrix, per condition (a column's
+    IQM over its runs) and over all of them (the last entry), with 95 % stratified-bootstrap
+    intervals over the runs: one bootstrap of the whole matrix, as rliable's README does it.
 
-    scores = {"m": values.reshape(-1, 1)}
-    # arch (under rliable) draws from NumPy's global generator despite random_state: seed it
-    # too, or the interval's ends move between runs of the report
-    np.random.seed(seed)  # noqa: NPY002  (the global generator is what arch reads)
-    point, interval = rly.get_interval_estimates(
-        scores,
-        lambda x: np.array([metrics.aggregate_iqm(x)]),
-        reps=REPS,
-        random_state=np.random.RandomState(seed),
-    )
-    return float(point["m"][0]), float(interval["m"][0, 0]), float(interval["m"][1, 0])
+    Returns:
+        ``(point, low, high)``, each of shape ``(conditions + 1,)``.
+
+    rliable's bootstrap draws from NumPy's global generator (``np.random.choice``); it is not
+    seeded here, so an interval's ends move by the Monte Carlo error of :data:`REPS` resamples
+    between builds of the report (the points do not).
+    """
+    from rliable import library as rly
+
+    def iqms(x: np.ndarray) -> np.ndarray:
+        return np.append(iqm(x, axis=0), iqm(x.ravel(), axis=0))
+
+    point, interval = rly.get_interval_estimates({"m": values}, iqms, reps=REPS)
+    return point["m"], interval["m"][0], interval["m"][1]
+
+
+def iqm(x: np.ndarray, axis: int) -> np.ndarray:
+    """The interquartile mean along ``axis``: rliable's ``metrics.aggregate_iqm``
+    (``scipy.stats.trim_mean(x, 0.25)``: the mean of the sorted values from index
+    ``int(n / 4)`` to ``n - int(n / 4)``), vectorised over the other axes; rliable's own goes
+    through SciPy's NaN-policy wrapper, 400 us a call, which the bootstrap's 50,000 resamples
+    make minutes (a test holds the two equal)."""
+    n = x.shape[axis]
+    cut = int(0.25 * n)
+    return np.mean(np.take(np.sort(x, axis=axis), range(cut, n - cut), axis=axis), axis=axis)
 
 
 def _match_interval(
@@ -109,13 +125,16 @@ def _match_interval(
     else:
         data = np.asarray(cell["error"], dtype=float) * 1000.0
     data = data[:, :1] if key.endswith("first") else data[:, 1:]
-    stat = np.mean if key.startswith("scored") else np.median
     rng = np.random.default_rng(seed)
     n = len(data)
-    boots = [float(stat(data[rng.integers(0, n, n)])) for _ in range(REPS)]
+    resampled = data[rng.integers(0, n, (REPS, n))]  # (REPS, matches, throws)
+    if key.startswith("scored"):
+        point, boots = float(np.mean(data)), resampled.mean(axis=(1, 2))
+    else:
+        point, boots = float(np.median(data)), np.median(resampled, axis=(1, 2))
     # order statistics, not interpolation: an infinite error (no landing) stays infinite
     low, high = np.percentile(boots, [2.5, 97.5], method="nearest")
-    return float(stat(data)), float(low), float(high)
+    return point, float(low), float(high)
 
 
 def _cell(value: tuple[float, float, float], percent: bool = False) -> str:
@@ -126,24 +145,42 @@ def _cell(value: tuple[float, float, float], percent: bool = False) -> str:
 
 
 def aggregate(runs: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
-    """``{task: {condition: {method: {"n": seeds, score key: (point, low, high)}}}}``."""
+    """``{task: {condition: {method: row}}}``; a row holds ``n`` (training seeds, 1 for a
+    baseline), ``trained``, and per score key ``(point, low, high)``; a trained method's row
+    also holds ``seeds`` (the runs' seeds) and per key ``"{key}/per_seed"`` (each run's score,
+    in the seeds' order). ``{task: {"all conditions": ...}}`` holds a trained method's IQM over
+    every (seed, condition) pair."""
     by_method: dict[str, list[dict[str, Any]]] = {}
-    for run in sorted(runs, key=lambda r: list(METHODS).index(r["method"])):
+    for run in sorted(runs, key=lambda r: (list(METHODS).index(r["method"]), r["seed"])):
         by_method.setdefault(run["method"], []).append(run)
+    conditions = list(MATCH_CONDITIONS)
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for method, members in by_method.items():
-        task = METHODS[method].task
-        for condition in MATCH_CONDITIONS:
-            keys = run_scores(members[0], condition).keys()
-            row: dict[str, Any] = {"n": len(members), "trained": METHODS[method].trained}
-            for k, key in enumerate(keys):
-                if METHODS[method].trained:
-                    values = np.array([run_scores(r, condition)[key] for r in members])
-                    row[key] = _iqm_interval(values, seed=k)
-                else:
-                    row[key] = _match_interval(members[0], condition, key, seed=k)
-            out.setdefault(task, {}).setdefault(condition, {})[method] = row
+        task, trained = METHODS[method].task, METHODS[method].trained
+        keys = list(run_scores(members[0], conditions[0]))
+        rows: dict[str, dict[str, Any]] = {
+            c: {"n": len(members), "trained": trained} for c in [*conditions, ALL]
+        }
+        for k, key in enumerate(keys):
+            if trained:
+                values = np.array([[run_scores(r, c)[key] for c in conditions] for r in members])
+                point, low, high = _iqm_intervals(values)
+                for j, condition in enumerate([*conditions, ALL]):
+                    rows[condition][key] = (float(point[j]), float(low[j]), float(high[j]))
+                    if condition != ALL:
+                        rows[condition][f"{key}/per_seed"] = values[:, j].tolist()
+                        rows[condition]["seeds"] = [int(r["seed"]) for r in members]
+            else:
+                for condition in conditions:
+                    rows[condition][key] = _match_interval(members[0], condition, key, seed=k)
+        for condition, row in rows.items():
+            if condition != ALL or trained:
+                out.setdefault(task, {}).setdefault(condition, {})[method] = row
     return out
+
+
+#: The pseudo-condition of a trained method's IQM over every (seed, condition) pair.
+ALL = "all conditions"
 
 
 def performance_profile(runs: Sequence[dict[str, Any]], task: str, path: Path) -> None:
@@ -167,7 +204,7 @@ def performance_profile(runs: Sequence[dict[str, Any]], task: str, path: Path) -
             [[-run_scores(r, c)["later"] for c in MATCH_CONDITIONS] for r in members]
         )
     taus = np.linspace(0.0, 20.0, 81)
-    profiles, cis = rly.create_performance_profile(scores, -taus, reps=REPS)
+    profiles, cis = rly.create_performance_profile(scores, -taus, reps=PROFILE_REPS)
     fig, ax = plt.subplots(figsize=(7, 4))
     plot_utils.plot_performance_profiles(
         profiles,
@@ -184,6 +221,60 @@ def performance_profile(runs: Sequence[dict[str, Any]], task: str, path: Path) -
     plt.close(fig)
 
 
+def by_throw(runs: Sequence[dict[str, Any]], method: str, condition: str) -> np.ndarray:
+    """A method's median landing error (mm) at each throw index of ``condition``'s matches,
+    one row per run: ``(runs, throws)``."""
+    rows = []
+    for run in (r for r in runs if r["method"] == method):
+        error = np.asarray(run["evaluation"][condition]["error"], dtype=float) * 1000.0
+        rows.append(np.median(error, axis=0))
+    return np.array(rows)
+
+
+def throw_index_plot(runs: Sequence[dict[str, Any]], task: str, path: Path) -> None:
+    """Adaptation, shown directly: each method's median error against the throw's index in
+    every condition (one panel each); a trained method's line is the IQM of its seeds'
+    medians, the band their range."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib import ticker
+
+    methods = [m for m in dict.fromkeys(r["method"] for r in runs) if METHODS[m].task == task]
+    conditions = list(MATCH_CONDITIONS)
+    cols = 4
+    fig, axes = plt.subplots(
+        -(-len(conditions) // cols), cols, figsize=(12, 5.5), squeeze=False, sharex=True
+    )
+    for ax, condition in zip(axes.flat, conditions, strict=False):
+        for method in methods:
+            medians = by_throw(runs, method, condition)
+            index = np.arange(1, medians.shape[1] + 1)
+            trained = METHODS[method].trained
+            line = iqm(medians, axis=0) if trained else medians[0]
+            (drawn,) = ax.plot(index, line, marker="o", ms=3, label=METHODS[method].label)
+            if trained:  # the seeds' range, in the line's colour
+                low, high = medians.min(axis=0), medians.max(axis=0)
+                ax.fill_between(index, low, high, color=drawn.get_color(), alpha=0.15)
+        ax.set_title(condition, fontsize=8)
+        ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
+        ax.yaxis.set_minor_formatter(ticker.NullFormatter())
+        ax.set_xticks(index)
+        ax.tick_params(labelsize=7)
+    for ax in axes.flat[len(conditions) :]:
+        ax.axis("off")
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower right", fontsize=7)
+    fig.supxlabel("throw in the match", fontsize=8)
+    fig.supylabel("median landing error (mm, log)", fontsize=8)
+    fig.suptitle(f"Error against the throw's index ({task})", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def match_report(sweep_dir: Path, out_dir: Path | None = RESULTS_DIR) -> str:
     """Build the report from the saved runs of ``sweep_dir``; write ``match.md``,
     ``match.json`` and the performance profiles into ``out_dir`` (if given)."""
@@ -194,6 +285,7 @@ def match_report(sweep_dir: Path, out_dir: Path | None = RESULTS_DIR) -> str:
     commands = [i["command"] for i in manifest["invocations"]]
     cpus_per_run = int(manifest["invocations"][-1].get("cpus_per_run", 1))
     throws = max(len(r["evaluation"]["nominal"]["error"][0]) for r in runs)
+    matches = max(len(r["evaluation"]["nominal"]["error"]) for r in runs)
     later = f"throws 2-{throws}"
     added = [a for r in runs for a in r.get("added", [])]  # conditions evaluated later
     commits = sorted({r["commit"] for r in runs} | {a["commit"] for a in added})
@@ -213,23 +305,40 @@ def match_report(sweep_dir: Path, out_dir: Path | None = RESULTS_DIR) -> str:
         "the runs at once over all machines (down to the longest run, "
         f"{max(r['seconds'] for r in runs) / 60:.0f} min).",
         "",
-        "Each run is evaluated on the same held-out matches per condition (5 throws by one "
-        "robot, one perturbation draw per match). Cells: median landing error in mm (the "
-        "basket: also the share scored); a trained method's cell is the IQM over its training "
-        "seeds [95 % stratified-bootstrap CI] (rliable), a baseline's the value over its "
-        "matches [95 % bootstrap CI over matches]. The held-out conditions widen every "
-        "realistic range 1.5 and 2.5 times about its nominal value (the supply voltage stops at "
-        "the servo's 10 V minimum); no training used them. Widened twice is the `hard` preset "
-        "itself, which the learned adaptive policy trains on: its row is the `hard` row.",
+        "Each run is evaluated on the same held-out matches per condition: "
+        f"{matches} matches of {throws} throws, one robot and one perturbation draw per match; "
+        "match k of a condition is the same robot, the same targets and start poses and the "
+        "same per-step noise for every method (paired). Cells: median landing error in mm "
+        "(the basket: also the share scored). **Two kinds of interval, not comparable:** a "
+        "trained method's cell is rliable's IQM over its training seeds with a 95 % "
+        f"stratified-bootstrap interval **over seeds** ({REPS:,} resamples of one runs x "
+        "conditions matrix per method), and its seeds' own values follow in the last column; "
+        "a baseline trains nothing, so its cell is the value over the matches with a 95 % "
+        "bootstrap interval **over matches**. The interval over seeds says how much another "
+        "set of training seeds would move the number, the one over matches how much another "
+        "set of matches would.",
+        "",
+        "Conditions: the presets, and held-out robots no training used (the learned methods "
+        "train on a mixture of nominal, realistic and hard robots): every realistic range "
+        "widened 1.5 and 2.5 times about its nominal value (the supply voltage stops at the "
+        "servo's 10 V minimum; widened twice is the `hard` preset, a training condition), and "
+        "the nominal robot with one large bias beyond every training range: "
+        + "; ".join(
+            f"`{name}` ({', '.join(f'{k} = {v}' for k, v in robots.overrides)})"
+            for name, robots in MATCH_CONDITIONS.items()
+            if robots.overrides
+        )
+        + ".",
         "",
     ]
     for task, conditions in table.items():
-        lines += [f"## Task: {'HuroCup basket' if task == 'basket' else 'point target'}", ""]
+        basket = task == "basket"
+        lines += [f"## Task: {'HuroCup basket' if basket else 'point target'}", ""]
         for condition, methods in conditions.items():
-            basket = task == "basket"
             header = ["method", "seeds", "throw 1 (mm)", f"{later} (mm)"]
             if basket:
                 header += ["scored, throw 1", f"scored, {later}"]
+            header += [f"per seed, {later}" + (" (scored)" if basket else " (mm)")]
             rows = []
             for method, row in methods.items():
                 cells = [
@@ -240,9 +349,28 @@ def match_report(sweep_dir: Path, out_dir: Path | None = RESULTS_DIR) -> str:
                 ]
                 if basket:
                     cells += [_cell(row["scored_first"], True), _cell(row["scored_later"], True)]
-                rows.append(cells)
-            lines += [f"### {condition}", "", markdown_table(header, rows), ""]
-        lines += [f"![performance profile]({_profile_name(task)})", ""]
+                per_key = "scored_later/per_seed" if basket else "later/per_seed"
+                if per_key in row:
+                    form = "{:.0%}" if basket else "{:.2f}"
+                    per = ", ".join(
+                        f"s{seed}: {form.format(v)}"
+                        for seed, v in zip(row["seeds"], row[per_key], strict=True)
+                    )
+                else:
+                    per = "-"
+                rows.append([*cells, per])
+            title = (
+                f"### {condition}"
+                if condition != ALL
+                else "### All conditions (a trained method's IQM over every seed and condition)"
+            )
+            lines += [title, "", markdown_table(header, rows), ""]
+        lines += [
+            f"![error against the throw's index]({_index_name(task)})",
+            "",
+            f"![performance profile]({_profile_name(task)})",
+            "",
+        ]
     text = "\n".join(lines)
     if out_dir is not None:
         out = Path(out_dir)
@@ -251,7 +379,12 @@ def match_report(sweep_dir: Path, out_dir: Path | None = RESULTS_DIR) -> str:
         write_atomically(out / "match.json", json.dumps(table, indent=1))
         for task in table:
             performance_profile(runs, task, out / _profile_name(task))
+            throw_index_plot(runs, task, out / _index_name(task))
     return text
+
+
+def _index_name(task: str) -> str:
+    return f"match_by_throw_{task}.png"
 
 
 def _profile_name(task: str) -> str:

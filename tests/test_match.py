@@ -255,12 +255,12 @@ def test_bad_match_arguments_are_refused():
 def test_a_sweep_on_local_ray_resumes_without_redoing_a_finished_run(tmp_path):
     """A baseline run and a trained one, one at a time on a local Ray with 2 CPUs: interrupt
     the driver once the baseline has finished and the trained run is training, then run the
-    same command again. The state it resumes from is certain: the trained run's budget (800
-    steps, 600 of them with two gradient steps each) cannot be spent in the moment between
-    its training starting and the signal landing."""
+    same command again. The state it resumes from is certain: the trained run's budget (400
+    steps, 200 of them past learning_starts with two gradient steps each) and its evaluation
+    cannot be spent in the moment between its training starting and the signal landing."""
     command = [
         sys.executable, str(SCRIPTS / "sweep.py"), "--methods", "newton_adaptive",
-        "static_release", "--seeds", "0", "--timesteps", "800", "--n-envs", "1",
+        "static_release", "--seeds", "0", "--timesteps", "400", "--n-envs", "1",
         "--matches", "1", "--throws", "2", "--out", str(tmp_path), "--name", "tiny",
         "--cpus", "2", "--cpus-per-run", "1", "--max-parallel", "1",
     ]  # fmt: skip
@@ -376,21 +376,44 @@ def test_a_finished_run_is_evaluated_only_in_a_condition_it_lacks(tmp_path):
 
 def test_the_match_report_from_the_shipped_sweep_is_reproducible(tmp_path, monkeypatch):
     """The published report's sweep (sweeps/match: every run's settings and throws) rebuilds to
-    the same tables twice, with five training seeds per learned method (fewer bootstrap
-    resamples than the published report, to keep the test short)."""
+    the same tables twice, with five training seeds per learned method and each seed's value
+    beside the IQM. rliable's bootstrap draws from NumPy's global generator, which the report
+    does not seed: the points and the per-seed values are the same, the intervals only close
+    (here with 200 resamples, not the published report's 50,000, to keep the test short)."""
     from agents import match_report as report
 
-    monkeypatch.setattr(report, "REPS", 100)
-    match_report = report.match_report
-
+    monkeypatch.setattr(report, "REPS", 200)
+    monkeypatch.setattr(report, "PROFILE_REPS", 50)
     sweep = ROOT / "sweeps" / "match"
-    first = match_report(sweep, tmp_path / "a")
-    second = match_report(sweep, tmp_path / "b")
-    strip = lambda text: [line for line in text.splitlines() if not line.startswith("Made by")]  # noqa: E731
-    assert strip(first) == strip(second)
-    assert "| learned adaptive (SAC, MLP over the history) | 5 |" in first
+    first = report.match_report(sweep, tmp_path / "a")
+    second = report.match_report(sweep, tmp_path / "b")
+
+    def tables(text: str) -> list[str]:  # the cells without their intervals
+        return [re.sub(r" \[[^]]*\]", "", line) for line in text.splitlines() if "|" in line]
+
+    assert tables(first) == tables(second)
+    learned = [line for line in first.splitlines() if line.startswith("| learned ")]
+    assert learned and all("| 5 |" in line and "s4: " in line for line in learned)
     assert "### held-out: realistic x2.5" in first and "realistic x2 " not in first
-    assert (tmp_path / "a" / "match_profile_throw.png").stat().st_size > 0
+    assert "over seeds" in first and "over matches" in first
+    for task in ("throw", "basket"):
+        assert (tmp_path / "a" / f"match_profile_{task}.png").stat().st_size > 0
+        assert (tmp_path / "a" / f"match_by_throw_{task}.png").stat().st_size > 0
+
+
+def test_the_report_iqm_is_rliables():
+    """The report's vectorised IQM (agents.match_report.iqm) against rliable's own, per column
+    and over a whole matrix, for every number of runs from 1 to 11."""
+    from rliable import metrics
+
+    from agents.match_report import iqm
+
+    rng = np.random.default_rng(0)
+    for runs in range(1, 12):
+        x = rng.normal(size=(runs, 7))
+        columns = [metrics.aggregate_iqm(x[:, j]) for j in range(7)]
+        np.testing.assert_allclose(iqm(x, axis=0), columns, rtol=1e-12)
+        assert iqm(x.ravel(), axis=0) == pytest.approx(metrics.aggregate_iqm(x), rel=1e-12)
 
 
 def test_the_match_renders_what_it_declares_and_refuses_the_rest():

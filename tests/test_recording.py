@@ -5,7 +5,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import gymnasium as gym
@@ -382,8 +381,8 @@ def test_sigint_without_close_still_leaves_a_valid_file(tmp_path):
         text=True,
     )
     try:
+        # the event: episode 1 has started (the script says so after its reset)
         assert proc.stdout.readline().strip() == "recorded", proc.stderr.read()
-        time.sleep(0.3)  # episode 1 or later (about 0.1 s each)
         proc.send_signal(signal.SIGINT)
         _, stderr = proc.communicate(timeout=60)
     finally:

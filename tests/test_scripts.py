@@ -4,7 +4,6 @@ import shlex
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 from conftest import MODELS, ROOT, SCRIPTS, rrd_verifies, run_script
@@ -157,7 +156,8 @@ def test_record_killed_with_sigterm_leaves_a_valid_file(tmp_path):
     try:
         assert proc.stdout is not None and proc.stderr is not None
         assert proc.stdout.readline().startswith("episode 0"), proc.stderr.read()
-        time.sleep(0.5)
+        # the event: a second episode recorded, so the file has rows of several episodes
+        assert proc.stdout.readline().startswith("episode 1"), proc.stderr.read()
         proc.send_signal(signal.SIGTERM)
         _, stderr = proc.communicate(timeout=60)
     finally:
