@@ -139,22 +139,41 @@ def basket_comparison(episodes: int, workers: int, models: list[Path]) -> list[l
 
 def match_comparison(matches: int, models: list[Path]) -> list[list[str]]:
     """The static baseline, the classical adaptive policy and each match model (SB3 zips
-    trained on ThrowArmMatch-v0) in ``matches`` realistic matches: table rows of the median
-    error of the first throw and of the later ones, mm."""
+    trained on ThrowArmMatch-v0, each played as its record's task and base say) in
+    ``matches`` realistic matches of its task: table rows of the task, the median error of
+    the first throw and of the later ones (mm), and the share of the later throws scored
+    (the basket)."""
     import numpy as np
 
-    from agents.sweep import METHODS, evaluate_run
+    from agents.models import model_record
+    from agents.sweep import METHODS, evaluate_run, match_method_of
 
-    entries: list[tuple[str, str, Path | None]] = [
-        ("static baseline", "static_baseline", None),
-        ("classical adaptive (Newton)", "newton_adaptive", None),
-    ]
-    entries += [(path.name, "learned_adaptive", path) for path in models]
+    entries: list[tuple[str, str, Path | None]] = []
+    for task in ("throw", "basket"):
+        suffix = "_basket" if task == "basket" else ""
+        entries += [
+            ("static baseline", f"static_baseline{suffix}", None),
+            ("classical adaptive (Newton)", f"newton_adaptive{suffix}", None),
+        ]
+        for model in models:
+            record = model_record(model)
+            method = match_method_of(record.get("env_kwargs") or {}, record.get("algo", "sac"))
+            if METHODS[method].task == task:
+                entries.append((model.name, method, model))
     rows = []
     for name, method, path in entries:
-        run = evaluate_run(METHODS[method], path, matches, 5, ["realistic"])
-        errors = np.array(run["realistic"]["error"]) * 1000
-        rows.append([name, f"{np.median(errors[:, 0]):.2f}", f"{np.median(errors[:, 1:]):.2f}"])
+        run = evaluate_run(METHODS[method], path, matches, 5, ["realistic"])["realistic"]
+        errors = np.array(run["error"]) * 1000
+        scored = f"{np.mean(np.array(run['scored'])[:, 1:]):.0%}" if "scored" in run else "-"
+        rows.append(
+            [
+                METHODS[method].task,
+                name,
+                f"{np.median(errors[:, 0]):.2f}",
+                f"{np.median(errors[:, 1:]):.2f}",
+                scored,
+            ]
+        )
     return rows
 
 
@@ -213,9 +232,11 @@ def run_demo(config: DemoConfig) -> int:
     rows = match_comparison(config.matches, match_models)
     print(
         f"\nMatches: one realistic robot throws 5 times, {config.matches} held-out matches per "
-        "policy (the same robots and targets); median landing error:\n"
+        "policy (the same robots and targets); median landing error (the basket: at the "
+        "rim's plane) and the share scored:\n"
     )
-    print(markdown_table(["policy", "throw 1 (mm)", "throws 2-5 (mm)"], rows))
+    header = ["task", "policy", "throw 1 (mm)", "throws 2-5 (mm)", "scored, throws 2-5"]
+    print(markdown_table(header, rows))
     for recording in (config.record, config.record_basket):
         if recording is not None:
             print(

@@ -20,7 +20,7 @@ MODELS_DIR = ROOT / "models"
 
 def parse_model_name(path: Path) -> tuple[str, str]:
     """``(env_id, algo)`` of a model zip, from the ``.json`` record beside it or, without one,
-    from its name ``{env_id}__{algo}.zip`` (or ``model.zip`` in a run folder with
+    from its name ``{env_id}__{algo}[__{variant}].zip`` (or ``model.zip`` in a run folder with
     ``record.json``).
 
     Raises:
@@ -37,9 +37,9 @@ def parse_model_name(path: Path) -> tuple[str, str]:
                     f"envs {list(ENV_IDS)}, algos {list(ALGOS)}"
                 )
             return data.env_id, data.algo
-    stem = path.stem
-    if "__" in stem:
-        env_id, algo = stem.rsplit("__", 1)
+    parts = path.stem.split("__")  # {env_id}__{algo}[__{variant}] (agents.shipping)
+    if len(parts) in (2, 3):
+        env_id, algo = parts[0], parts[1]
         if env_id in ENV_IDS and algo in ALGOS:
             return env_id, algo
     raise ValueError(

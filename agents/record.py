@@ -216,24 +216,30 @@ def _build_match(
     validation.integer("throws", config.throws, minimum=1)
     task: str = config.task
     rules = config.rules
+    base = "static"
     if path is not None:
         kwargs = model_record(path).get("env_kwargs") or {}
         if env_id == "ThrowArmMatch-v0":
             task = str(kwargs.get("task", "throw"))
+            base = str(kwargs.get("base", "static"))  # a residual over the classical update
         else:
             task = "basket" if env_id.startswith("ThrowArmBasket") else "throw"
         if task == "basket" and rules is None:
             rules = kwargs.get("rules")
-    match_kwargs: dict[str, Any] = {"task": task, "preset": config.preset, "throws": config.throws}
+    match_kwargs: dict[str, Any] = {
+        "task": task,
+        "preset": config.preset,
+        "throws": config.throws,
+        "base": base,
+    }
     if task == "basket":
         match_kwargs["rules"] = hurocup.rules_named(rules or hurocup.DEFAULT_RULES).name
     model = None if path is None else load_model(path, algo)
     if model is not None and env_id == "ThrowArmMatch-v0":
-        from agents.match import CONTEXT_NAMES, HISTORY_NAMES
+        from agents.sweep import match_history
 
         # the model sees as many past throws as it was trained with, however long the match
-        size = int(model.observation_space.shape[0])
-        match_kwargs["history"] = max(0, (size - len(CONTEXT_NAMES)) // len(HISTORY_NAMES))
+        match_kwargs["history"] = match_history(model, base)
     env = gym.make("ThrowArmMatch-v0", **match_kwargs)
     residual = env.unwrapped.residual  # type: ignore[attr-defined]
     recorder = RerunRecorder(

@@ -6,6 +6,7 @@ from __future__ import annotations
 import shutil
 import time
 from pathlib import Path
+from typing import Any
 
 from agents.runs import RunRecord
 
@@ -14,13 +15,27 @@ from agents.runs import RunRecord
 SHIP_DIR = Path("models")
 
 
-def shipped_name(env_id: str, algo: str) -> str:
-    return f"{env_id}__{algo}"
+#: The env keyword arguments that make a model of the same env and algorithm another policy
+#: (a match model's task and base), with the value that needs no mention in its name.
+_VARIANTS = {"task": "throw", "base": "static"}
+
+
+def shipped_name(env_id: str, algo: str, env_kwargs: dict[str, Any] | None = None) -> str:
+    """``{env_id}__{algo}``, then ``__{variant}`` for a model whose ``env_kwargs`` make it
+    another policy of the same env (a match model's non-default ``task`` and ``base``, e.g.
+    ``ThrowArmMatch-v0__sac__basket-newton``): two such models never share a file."""
+    kwargs = env_kwargs or {}
+    variant = [
+        str(kwargs[key])
+        for key, default in _VARIANTS.items()
+        if kwargs.get(key, default) != default
+    ]
+    return f"{env_id}__{algo}" + (f"__{'-'.join(variant)}" if variant else "")
 
 
 def ship(run_dir: Path, models_dir: Path = SHIP_DIR) -> Path:
     """Copy a finished run's model, record and learning curve into ``models_dir`` as
-    ``{env}__{algo}.zip`` / ``.json`` / ``.evaluations.npz``. A model already there, with its
+    ``{name}.zip`` / ``.json`` / ``.evaluations.npz`` (:func:`shipped_name`). A model already there, with its
     files, moves to ``models_dir/archive/`` first, as ``{env}__{algo}__{time}`` with the time
     its training finished (its record's ``finished_at``; the zip's modification time only
     without a readable record), ``-2``, ``-3``, ... when that name is taken: nothing is lost.
@@ -36,7 +51,7 @@ def ship(run_dir: Path, models_dir: Path = SHIP_DIR) -> Path:
     if not (run_dir / "model.zip").is_file():
         raise ValueError(f"run folder {run_dir} has no model.zip to ship")
     models_dir.mkdir(parents=True, exist_ok=True)
-    stem = shipped_name(record.env_id, record.algo)
+    stem = shipped_name(record.env_id, record.algo, record.env_kwargs)
     target = models_dir / f"{stem}.zip"
     suffixes = (".zip", ".json", ".evaluations.npz")
     if target.exists():

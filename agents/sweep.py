@@ -418,6 +418,32 @@ def evaluate_run(
     return out
 
 
+def match_method_of(env_kwargs: dict[str, Any], algo: str) -> str:
+    """The name of the learned match method (of :data:`METHODS`) a ``ThrowArmMatch-v0`` model
+    trained with ``env_kwargs`` (its record's) and ``algo`` plays as: the one of its task and
+    base (a model of another algorithm plays as the static-base SAC's kind).
+
+    Raises:
+        ConfigError: for a task or base no learned match method has.
+    """
+    task = str(env_kwargs.get("task", "throw"))
+    base = str(env_kwargs.get("base", "static"))
+    kinds = [
+        name
+        for name, m in METHODS.items()
+        if m.kind == "match" and m.task == task and m.base == base
+    ]
+    if not kinds:
+        learned = [m for m in METHODS.values() if m.kind == "match"]
+        raise ConfigError(
+            f"a ThrowArmMatch-v0 model with task={task!r}, base={base!r}: no learned match "
+            f"method plays such a model; tasks {sorted({m.task for m in learned})}, bases "
+            f"{sorted({m.base for m in learned})}"
+        )
+    same_algo = [name for name in kinds if METHODS[name].algo == algo]
+    return (same_algo or kinds)[0]
+
+
 def match_history(model: Any, base: str) -> int:
     """The past throws a match policy's observation holds (the match env it trained in): read
     from its observation's length, so that matches of any length play with its layout."""

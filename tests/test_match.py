@@ -401,6 +401,20 @@ def test_the_match_report_from_the_shipped_sweep_is_reproducible(tmp_path, monke
         assert (tmp_path / "a" / f"match_by_throw_{task}.png").stat().st_size > 0
 
 
+def test_a_match_models_record_names_the_method_it_plays_as():
+    from agents.sweep import match_method_of
+
+    assert match_method_of({}, "sac") == "learned_adaptive"
+    assert match_method_of({"preset": "hard"}, "ppo_lstm") == "learned_adaptive_lstm"
+    assert match_method_of({"task": "basket", "base": "newton"}, "sac") == (
+        "learned_newton_residual_basket"
+    )
+    with pytest.raises(
+        ConfigError, match=r"task='basket', base='nope'.*bases \['newton', 'static'\]"
+    ):
+        match_method_of({"task": "basket", "base": "nope"}, "sac")
+
+
 def test_the_report_iqm_is_rliables():
     """The report's vectorised IQM (agents.match_report.iqm) against rliable's own, per column
     and over a whole matrix, for every number of runs from 1 to 11."""

@@ -390,6 +390,35 @@ def test_shipping_archives_the_replaced_model_under_when_it_was_trained(tmp_path
     assert (models / "ThrowArmReleaseResidual-v0__sac.zip").read_bytes() == b"model c"
 
 
+def test_match_models_of_other_tasks_and_bases_ship_side_by_side(tmp_path):
+    """Two ThrowArmMatch-v0 SAC models, one over the classical update on the basket: each has
+    its own file (named by its task and base), neither archives the other, and each name is
+    read back as the env and algorithm it was trained on."""
+    models = tmp_path / "models"
+    shipped = []
+    for name, kwargs in (("point", {"preset": ["nominal"]}), ("basket", BASKET_NEWTON)):
+        folder = tmp_path / name
+        folder.mkdir()
+        (folder / "model.zip").write_bytes(name.encode())
+        RunRecord(
+            "ThrowArmMatch-v0", "sac", 0, "python scripts/train.py", 10, env_kwargs=kwargs
+        ).save(folder / "record.json")
+        shipped.append(ship(folder, models))
+    assert [p.name for p in shipped] == [
+        "ThrowArmMatch-v0__sac.zip",
+        "ThrowArmMatch-v0__sac__basket-newton.zip",
+    ]
+    assert not (models / "archive").exists()
+    assert shipped[1].read_bytes() == b"basket"
+    for path in shipped:
+        assert parse_model_name(path) == ("ThrowArmMatch-v0", "sac")
+        path.with_suffix(".json").unlink()  # the name alone says it too
+        assert parse_model_name(path) == ("ThrowArmMatch-v0", "sac")
+
+
+BASKET_NEWTON = {"task": "basket", "base": "newton", "reward": "points"}
+
+
 def test_a_run_inside_the_repository_records_paths_relative_to_it():
     """A run folder under the repository (as the sweep's runs in sweeps/): its record's
     run_dir and command and its config.yml name no absolute path of this machine."""
