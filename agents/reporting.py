@@ -58,6 +58,21 @@ def git_commit() -> str:
         return "unknown"
 
 
+def changed_since(commit: str, paths: Sequence[str]) -> bool | None:
+    """Whether any of ``paths`` (relative to the repository) differs in the working tree from
+    ``commit`` (a record's, as :func:`git_commit` wrote it); None when git cannot tell (no
+    checkout, an unknown commit, or one recorded ``-dirty``: its files are not in git)."""
+    if commit.endswith("-dirty") or commit == "unknown":
+        return None
+    try:
+        done = subprocess.run(
+            ["git", "diff", "--quiet", commit, "--", *paths], cwd=ROOT, capture_output=True
+        )
+    except OSError:
+        return None
+    return {0: False, 1: True}.get(done.returncode)
+
+
 def cpu_name() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():

@@ -599,7 +599,9 @@ def runs_to_do(runs: Sequence[RunSpec], runs_dir: Path) -> list[RunSpec]:
     for spec in runs:
         folder = runs_dir / spec.name
         if (folder / "done.json").is_file():
-            _check_same(spec, read_json(folder / "done.json", "finished run's record"), folder)
+            done = read_json(folder / "done.json", "finished run's record")
+            _check_same(spec, done, folder)
+            _check_same_world(done, folder)
             missing = missing_conditions(folder)
             if missing:
                 print(f"evaluate {spec.name} in the conditions it lacks: {missing}", flush=True)
@@ -645,6 +647,41 @@ def _check_same(spec: RunSpec, done: dict[str, Any], folder: Path) -> None:
         raise ConfigError(
             f"{folder} finished with settings {done.get('spec')}, but this sweep asks for "
             f"{dataclasses.asdict(spec)}: give the sweep another --name (nothing was changed)"
+        )
+
+
+#: What a run's numbers rest on besides its settings: the simulator, the analytic chain and
+#: the match's envs and classical update. A finished run made when any of these differed is
+#: not this sweep's run (a sweep on a corrected simulator must not inherit the old one's).
+WORLD_PATHS = (
+    "throw_env",
+    "baselines",
+    "agents/match.py",
+    "agents/residual.py",
+    "agents/adaptive.py",
+    "agents/conditions.py",
+)
+
+
+def _check_same_world(done: dict[str, Any], folder: Path) -> None:
+    """A finished run must come from today's simulator and envs (:data:`WORLD_PATHS`, as git
+    compares them with the run's commit); one whose commit git cannot check is reused with a
+    warning."""
+    from agents.reporting import changed_since
+
+    commit = str(done.get("commit", "unknown"))
+    changed = changed_since(commit, WORLD_PATHS)
+    if changed:
+        raise ConfigError(
+            f"{folder} finished at commit {commit}, and the simulator, controllers or match "
+            f"envs ({', '.join(WORLD_PATHS)}) have changed since: its numbers are another "
+            "world's. Give the sweep another --name (nothing was changed)"
+        )
+    if changed is None:
+        print(
+            f"warning: {folder.name} was made at commit {commit}, which git cannot compare "
+            "with this checkout: reused as it is",
+            flush=True,
         )
 
 

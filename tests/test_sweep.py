@@ -9,7 +9,7 @@ import sys
 import textwrap
 
 import pytest
-from conftest import SCRIPTS, signal_when
+from conftest import ROOT, SCRIPTS, signal_when
 
 from agents.match_report import load_runs, match_report
 from agents.sweep import RunSpec, SweepConfig, run_one, run_sweep, runs_to_do, throw_seed
@@ -66,6 +66,25 @@ def test_a_run_without_its_evaluation_is_named_and_evaluated_again(finished_swee
     run_one(spec, str(sweep / "runs"))
     assert json.loads((folder / "evaluation.json").read_text()) == evaluation  # the same throws
     assert "### held-out: realistic x2.5" in match_report(sweep, None)
+
+
+def test_a_finished_run_of_another_simulator_is_refused(finished_sweep):
+    """A finished run whose commit had another throw_env/ (here the repository's first commit)
+    is not reused: its numbers are another world's. The refusal names the run and the commit,
+    and moves nothing."""
+    sweep, spec = finished_sweep
+    first = subprocess.run(
+        ["git", "rev-list", "--max-parents=0", "--abbrev-commit", "HEAD"],
+        cwd=ROOT, capture_output=True, text=True, check=True,
+    ).stdout.split()[0]  # fmt: skip
+    done = sweep / "runs" / spec.name / "done.json"
+    record = json.loads(done.read_text())
+    done.write_text(json.dumps({**record, "commit": first}))
+    with pytest.raises(ConfigError, match=rf"finished at commit {first}, and the simulator"):
+        runs_to_do([spec], sweep / "runs")
+    assert done.is_file()
+    done.write_text(json.dumps({**record, "commit": "0abc123-dirty"}))  # git cannot compare it
+    assert runs_to_do([spec], sweep / "runs") == []
 
 
 def _hold(path, what="the lock") -> subprocess.Popen:
