@@ -39,8 +39,13 @@ cm of landing error, 1 for a hit). On the basket, ``reward="points"`` pays what 
 ``info["points"]`` (2 for a basket anywhere the arm can throw from), with
 ``points_shaping`` points per cm of landing error as shaping (default
 :data:`POINTS_SHAPING`; 0 for the points alone) and the throw env's penalty for no release:
-``reward = points - points_shaping * landing_error_cm + reward_no_release``. The episode
-terminates after the last throw.
+``reward = points - points_shaping * landing_error_cm + reward_no_release``. Either reward
+is less ``correction_cost * |a|^2`` (``a``: the agent's action, clipped to [-1, 1];
+``info["reward_correction"]``): the speed and angle of release trade against each other
+along a valley of throws that land alike, where a reward of the landing alone is flat and a
+learned correction drifts to large, cancelling values that no robot needs; the cost makes
+the smallest correction that lands the best one. The episode terminates after the last
+throw.
 
 ## Rendering
 ``render_mode="rgb_array"`` (or ``"rgb_array_list"`` through ``gym.make``) renders the throw env
@@ -124,6 +129,8 @@ class ThrowArmMatchEnv(gym.Env):
         reward: ``"landing"`` (the residual env's reward) or ``"points"`` (the basket only:
             the laws' points, module docstring).
         points_shaping: with ``reward="points"``, points per cm of landing error (>= 0).
+        correction_cost: the reward's cost per unit of the agent's squared action (>= 0;
+            module docstring).
         render_mode: ``None`` or ``"rgb_array"`` (module docstring).
         **env_kwargs: the throw env's other keyword arguments (``rules`` on the basket,
             reward weights, ...).
@@ -152,6 +159,7 @@ class ThrowArmMatchEnv(gym.Env):
         base: str = "static",
         reward: str = "landing",
         points_shaping: float = POINTS_SHAPING,
+        correction_cost: float = 0.0,
         render_mode: str | None = None,
         **env_kwargs: Any,
     ):
@@ -164,6 +172,7 @@ class ThrowArmMatchEnv(gym.Env):
                 "use reward = 'landing' for the point target"
             )
         self.points_shaping = validation.non_negative("points_shaping", points_shaping)
+        self.correction_cost = validation.non_negative("correction_cost", correction_cost)
         self.throws = validation.integer("throws", throws, minimum=1, maximum=MAX_THROWS)
         self.history = validation.integer(
             "history", self.throws - 1 if history is None else history, minimum=0
@@ -277,6 +286,7 @@ class ThrowArmMatchEnv(gym.Env):
             raise RuntimeError("step() before reset(): call reset() first")
         if self._throw >= self.throws:
             raise RuntimeError("step() after the match ended; call reset() first")
+        agent_action = action
         action, base_action = self.throw_action(action)
         _, reward, _, _, info = self._residual.step(action)
         if base_action is not None:
@@ -284,7 +294,8 @@ class ThrowArmMatchEnv(gym.Env):
         terminated = self.record_throw(info)
         if not terminated:  # the next throw: same robot, a new target
             self._context, _ = self._residual.reset(options={"perturbation": self._perturbation})
-        return self._observation(), self.throw_reward(float(reward), info), terminated, False, info
+        reward = self.throw_reward(float(reward), info, agent_action)
+        return self._observation(), reward, terminated, False, info
 
     # --- A match's bookkeeping (also what agents.vector_residual's match vector env uses) ----
 
@@ -303,15 +314,19 @@ class ThrowArmMatchEnv(gym.Env):
         base_action = self._newton(self._match_observation()).astype(np.float64)
         return np.clip(base_action + np.clip(a, -1.0, 1.0), -1.0, 1.0), base_action
 
-    def throw_reward(self, residual_reward: float, info: dict[str, Any]) -> float:
-        """A throw's reward: the residual env's ``residual_reward`` with ``reward="landing"``,
-        else the laws' points with the shaping (module docstring), from the throw's final
-        ``info``."""
+    def throw_reward(self, residual_reward: float, info: dict[str, Any], action: Any) -> float:
+        """A throw's reward (module docstring), from the residual env's ``residual_reward``,
+        the throw's final ``info`` and the agent's ``action`` (for the correction cost):
+        ``reward="landing"``'s is the residual env's own, ``"points"``'s the laws' points
+        with the shaping; both less ``correction_cost * |clip(action, -1, 1)|^2``."""
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        cost = self.correction_cost * float(a @ a)
+        info["reward_correction"] = -cost
         if self.reward == "landing":
-            return residual_reward
+            return residual_reward - cost
         error = float(info["landing_error"])  # m; inf without a landing (no release)
         shaping = self.points_shaping * OFFSET_SCALE * error if math.isfinite(error) else 0.0
-        return float(info["points"]) - shaping + float(info["reward_no_release"])
+        return float(info["points"]) - shaping + float(info["reward_no_release"]) - cost
 
     def draw_robot(self, rng: np.random.Generator) -> tuple[str, pert.Perturbation, int]:
         """A new match's draws from its RNG, in order: the preset, the robot's perturbation,

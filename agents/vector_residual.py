@@ -303,7 +303,7 @@ class MatchVectorEnv(VectorEnv):
         for i in arms:  # the residual env's action (over the classical update's, if the base)
             throw_actions[i], base_actions[i] = self.matches[i].throw_action(a[i])
         for i, (_, total, info) in zip(arms, self.inner.throw(throw_actions, arms), strict=True):
-            rewards[i] = self.matches[i].throw_reward(total, info)
+            rewards[i] = self.matches[i].throw_reward(total, info, a[i])
             if base_actions[i] is not None:
                 info["base_action"] = base_actions[i]
             terminated[i] = self.matches[i].record_throw(info)

@@ -401,6 +401,25 @@ def test_the_match_report_from_the_shipped_sweep_is_reproducible(tmp_path, monke
         assert (tmp_path / "a" / f"match_by_throw_{task}.png").stat().st_size > 0
 
 
+@pytest.mark.parametrize("base", ["static", "newton"])
+def test_the_correction_cost_charges_the_agents_own_action(base):
+    """correction_cost: the same throws, each reward less the cost times the squared agent
+    action (clipped to [-1, 1]; with base="newton" the residual, not the classical part)."""
+    plain = gym.make("ThrowArmMatch-v0", preset="hard", base=base)
+    costly = gym.make("ThrowArmMatch-v0", preset="hard", base=base, correction_cost=0.3)
+    plain.reset(seed=4)
+    costly.reset(seed=4)
+    for action in ([0.5, -0.5, 0.0], [2.0, 0.0, -0.2], [0.0, 0.0, 0.0]):
+        _, r_plain, *_, info = plain.step(np.array(action))
+        _, r_costly, *_, info_c = costly.step(np.array(action))
+        assert info_c["landing_error"] == info["landing_error"]
+        a = np.clip(action, -1, 1)
+        assert float(r_plain) - float(r_costly) == pytest.approx(0.3 * float(a @ a), abs=1e-12)
+        assert info_c["reward_correction"] == pytest.approx(-0.3 * float(a @ a), abs=1e-12)
+    with pytest.raises(ValueError, match="correction_cost"):
+        gym.make("ThrowArmMatch-v0", correction_cost=-0.1)
+
+
 def test_a_match_models_record_names_the_method_it_plays_as():
     from agents.sweep import match_method_of
 

@@ -93,7 +93,13 @@ def test_the_sb3_adapter_steps_as_dummy_vec_env() -> None:
     "settings",
     [
         {"task": "throw", "throws": 3},
-        {"task": "basket", "throws": 2, "preset": ["nominal", "hard"], "reward": "points"},
+        {
+            "task": "basket",
+            "throws": 2,
+            "preset": ["nominal", "hard"],
+            "reward": "points",
+            "correction_cost": 0.1,
+        },
     ],
 )
 def test_each_match_is_the_single_match_env_with_its_seed(settings: dict[str, Any]) -> None:

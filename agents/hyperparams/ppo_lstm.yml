@@ -9,7 +9,7 @@ ThrowArmMatch-v0:
   n_timesteps: 10000
   n_envs: 2
   policy: 'MlpLstmPolicy'
-  env_kwargs: {preset: [nominal, realistic, hard]}
+  env_kwargs: {preset: [nominal, realistic, hard], correction_cost: 0.1}
   monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
   learning_rate: !!float 3e-4
   n_steps: 100

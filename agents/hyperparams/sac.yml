@@ -96,10 +96,14 @@ ThrowArmMatch-v0:
   # policy serves every robot. Each step is a whole throw; a match is 5 of them. gamma 0.5:
   # a correction pays on its own throw, and the next throws see where it landed. 10,000
   # throws (2,000 matches): the budget a five-seed sweep affords on 2 cores in an hour.
+  # correction_cost 0.1 per unit of squared action (1 mm of landing error is 0.1): without it
+  # the release's speed and angle drift together along throws that land alike (a residual
+  # over the classical update put +0.93, +0.92 on a nominal robot's first throw; two seeds,
+  # worse than the classical update in every condition: docs/results.md).
   n_timesteps: 10000
   n_envs: 2
   policy: 'MlpPolicy'
-  env_kwargs: {preset: [nominal, realistic, hard]}
+  env_kwargs: {preset: [nominal, realistic, hard], correction_cost: 0.1}
   monitor_kwargs: dict(info_keywords=('is_success', 'landing_error'))
   learning_rate: !!float 1e-3
   buffer_size: 50000
