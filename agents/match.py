@@ -31,9 +31,10 @@ throw (:class:`agents.adaptive.NewtonAdaptivePolicy` on the entries above), ``ba
 ## Action, reward, end
 The release residual's: ``[-1, 1]^3``, scaled by ``max_speed_change``, ``max_angle_change`` and
 ``max_time_change`` (as applied, shrunk if it broke a limit: ``info["correction"]``). With
-``base="newton"`` the action is a residual over the classical update's, ``clip(a_newton + a,
--1, 1)``: a zero action throws exactly as ``NewtonAdaptivePolicy`` would (residual policy
-learning one level up: the learned policy adds only what the misses teach it). The
+``base="newton"`` the action is a residual over the classical update's, ``clip(a_newton + s a,
+-1, 1)`` with ``s = residual_scale`` (default 1; ``s a`` alone with ``base="static"``): a zero
+action throws exactly as ``NewtonAdaptivePolicy`` would (residual policy learning one level
+up: the learned policy adds only what the misses teach it). The
 reward is the throw's (ThrowArm-v0's, or the basket's, with the residual envs' weights: 1 per
 cm of landing error, 1 for a hit). On the basket, ``reward="points"`` pays what the laws pay,
 ``info["points"]`` (2 for a basket anywhere the arm can throw from), with
@@ -131,6 +132,9 @@ class ThrowArmMatchEnv(gym.Env):
         points_shaping: with ``reward="points"``, points per cm of landing error (>= 0).
         correction_cost: the reward's cost per unit of the agent's squared action (>= 0;
             module docstring).
+        residual_scale: what one unit of the agent's action is worth, in the correction's
+            action units (> 0): ``a_base + residual_scale * a``, e.g. 0.1 for a residual that
+            fine-tunes the classical update within a tenth of the correction's range.
         render_mode: ``None`` or ``"rgb_array"`` (module docstring).
         **env_kwargs: the throw env's other keyword arguments (``rules`` on the basket,
             reward weights, ...).
@@ -160,6 +164,7 @@ class ThrowArmMatchEnv(gym.Env):
         reward: str = "landing",
         points_shaping: float = POINTS_SHAPING,
         correction_cost: float = 0.0,
+        residual_scale: float = 1.0,
         render_mode: str | None = None,
         **env_kwargs: Any,
     ):
@@ -173,6 +178,7 @@ class ThrowArmMatchEnv(gym.Env):
             )
         self.points_shaping = validation.non_negative("points_shaping", points_shaping)
         self.correction_cost = validation.non_negative("correction_cost", correction_cost)
+        self.residual_scale = validation.positive("residual_scale", residual_scale)
         self.throws = validation.integer("throws", throws, minimum=1, maximum=MAX_THROWS)
         self.history = validation.integer(
             "history", self.throws - 1 if history is None else history, minimum=0
@@ -301,7 +307,8 @@ class ThrowArmMatchEnv(gym.Env):
 
     def throw_action(self, action: Any) -> tuple[np.ndarray, np.ndarray | None]:
         """The residual env's action for the agent's ``action``, and the base's (None with
-        ``base="static"``, where the action goes as it is): ``clip(a_base + a, -1, 1)``.
+        ``base="static"``, where the action goes as it is, times ``residual_scale``):
+        ``clip(a_base + residual_scale * clip(a, -1, 1), -1, 1)``.
 
         Raises:
             ValueError: for an action that is not 3 finite numbers.
@@ -310,9 +317,12 @@ class ThrowArmMatchEnv(gym.Env):
         if a.shape != (3,) or not np.all(np.isfinite(a)):
             raise ValueError(f"match action = {a.tolist()}: need 3 finite numbers in [-1, 1]")
         if self._newton is None:
-            return a, None
+            return (
+                a if self.residual_scale == 1.0 else self.residual_scale * np.clip(a, -1, 1)
+            ), None
         base_action = self._newton(self._match_observation()).astype(np.float64)
-        return np.clip(base_action + np.clip(a, -1.0, 1.0), -1.0, 1.0), base_action
+        residual = self.residual_scale * np.clip(a, -1.0, 1.0)
+        return np.clip(base_action + residual, -1.0, 1.0), base_action
 
     def throw_reward(self, residual_reward: float, info: dict[str, Any], action: Any) -> float:
         """A throw's reward (module docstring), from the residual env's ``residual_reward``,

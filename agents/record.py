@@ -216,12 +216,13 @@ def _build_match(
     validation.integer("throws", config.throws, minimum=1)
     task: str = config.task
     rules = config.rules
-    base = "static"
+    base, scale = "static", 1.0
     if path is not None:
         kwargs = model_record(path).get("env_kwargs") or {}
         if env_id == "ThrowArmMatch-v0":
             task = str(kwargs.get("task", "throw"))
             base = str(kwargs.get("base", "static"))  # a residual over the classical update
+            scale = float(kwargs.get("residual_scale", 1.0))
         else:
             task = "basket" if env_id.startswith("ThrowArmBasket") else "throw"
         if task == "basket" and rules is None:
@@ -231,6 +232,7 @@ def _build_match(
         "preset": config.preset,
         "throws": config.throws,
         "base": base,
+        "residual_scale": scale,
     }
     if task == "basket":
         match_kwargs["rules"] = hurocup.rules_named(rules or hurocup.DEFAULT_RULES).name

@@ -82,11 +82,19 @@ class Method:
     env_kwargs: str = ""
     #: The match env's ``base`` (``agents.match.BASES``) the method trains and plays in.
     base: str = "static"
+    #: The match env's ``residual_scale`` the method trains and plays with.
+    residual_scale: float = 1.0
 
     @property
     def trained(self) -> bool:
         return bool(self.env)
 
+
+#: The residual over the classical update fine-tunes it within a tenth of the correction's
+#: range (1 % of release speed, 0.01 rad, 1.6 ms): the classical update leaves 2-4 mm under
+#: realistic and hard robots, about 0.04 of the full range, and a full-range residual's own
+#: imprecision cost more than that (two seeds: docs/results.md).
+NEWTON_RESIDUAL_SCALE = 0.1
 
 METHODS: dict[str, Method] = {
     "static_baseline": Method("static baseline", "static"),
@@ -108,8 +116,9 @@ METHODS: dict[str, Method] = {
         "match",
         env="ThrowArmMatch-v0",
         algo="sac",
-        env_kwargs="base=newton",
+        env_kwargs=f"base=newton,residual_scale={NEWTON_RESIDUAL_SCALE}",
         base="newton",
+        residual_scale=NEWTON_RESIDUAL_SCALE,
     ),
     "static_baseline_basket": Method("static baseline", "static", task="basket"),
     "newton_adaptive_basket": Method(
@@ -136,8 +145,9 @@ METHODS: dict[str, Method] = {
         task="basket",
         env="ThrowArmMatch-v0",
         algo="sac",
-        env_kwargs="task=basket,base=newton,reward=points",
+        env_kwargs=f"task=basket,base=newton,reward=points,residual_scale={NEWTON_RESIDUAL_SCALE}",
         base="newton",
+        residual_scale=NEWTON_RESIDUAL_SCALE,
     ),
 }
 
@@ -400,6 +410,7 @@ def evaluate_run(
                 "preset": robots.preset,
                 "throws": throws,
                 "base": method.base,
+                "residual_scale": method.residual_scale,
             }
             if overrides is not None:
                 kwargs["perturbations"] = overrides
@@ -420,25 +431,27 @@ def evaluate_run(
 
 def match_method_of(env_kwargs: dict[str, Any], algo: str) -> str:
     """The name of the learned match method (of :data:`METHODS`) a ``ThrowArmMatch-v0`` model
-    trained with ``env_kwargs`` (its record's) and ``algo`` plays as: the one of its task and
-    base (a model of another algorithm plays as the static-base SAC's kind).
+    trained with ``env_kwargs`` (its record's) and ``algo`` plays as: the one of its task, base
+    and residual scale (of the same algorithm if there is one).
 
     Raises:
         ConfigError: for a task or base no learned match method has.
     """
     task = str(env_kwargs.get("task", "throw"))
     base = str(env_kwargs.get("base", "static"))
+    scale = float(env_kwargs.get("residual_scale", 1.0))
     kinds = [
         name
         for name, m in METHODS.items()
-        if m.kind == "match" and m.task == task and m.base == base
+        if m.kind == "match" and (m.task, m.base, m.residual_scale) == (task, base, scale)
     ]
     if not kinds:
         learned = [m for m in METHODS.values() if m.kind == "match"]
         raise ConfigError(
-            f"a ThrowArmMatch-v0 model with task={task!r}, base={base!r}: no learned match "
-            f"method plays such a model; tasks {sorted({m.task for m in learned})}, bases "
-            f"{sorted({m.base for m in learned})}"
+            f"a ThrowArmMatch-v0 model with task={task!r}, base={base!r}, residual_scale="
+            f"{scale}: no learned match method plays such a model; tasks "
+            f"{sorted({m.task for m in learned})}, bases {sorted({m.base for m in learned})}, "
+            f"scales {sorted({m.residual_scale for m in learned})}"
         )
     same_algo = [name for name in kinds if METHODS[name].algo == algo]
     return (same_algo or kinds)[0]

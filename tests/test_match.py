@@ -420,14 +420,31 @@ def test_the_correction_cost_charges_the_agents_own_action(base):
         gym.make("ThrowArmMatch-v0", correction_cost=-0.1)
 
 
+@pytest.mark.parametrize("base", ["static", "newton"])
+def test_a_residual_scale_of_s_throws_s_times_the_action(base):
+    """residual_scale=0.1 with action a is residual_scale=1 with action 0.1 a (clipped to [-1,
+    1] first): the same landings, throw after throw of a hard match."""
+    scaled = gym.make("ThrowArmMatch-v0", preset="hard", base=base, residual_scale=0.1)
+    plain = gym.make("ThrowArmMatch-v0", preset="hard", base=base)
+    scaled.reset(seed=6)
+    plain.reset(seed=6)
+    for action in ([0.5, -0.5, 0.3], [3.0, 0.0, -1.0], [-0.2, 0.9, 0.0]):
+        *_, info_s = scaled.step(np.array(action))
+        *_, info_p = plain.step(0.1 * np.clip(action, -1, 1))
+        assert info_s["landing_error"] == pytest.approx(info_p["landing_error"], abs=1e-12)
+    with pytest.raises(ValueError, match="residual_scale"):
+        gym.make("ThrowArmMatch-v0", residual_scale=0.0)
+
+
 def test_a_match_models_record_names_the_method_it_plays_as():
-    from agents.sweep import match_method_of
+    from agents.sweep import NEWTON_RESIDUAL_SCALE, match_method_of
 
     assert match_method_of({}, "sac") == "learned_adaptive"
     assert match_method_of({"preset": "hard"}, "ppo_lstm") == "learned_adaptive_lstm"
-    assert match_method_of({"task": "basket", "base": "newton"}, "sac") == (
-        "learned_newton_residual_basket"
-    )
+    basket = {"task": "basket", "base": "newton", "residual_scale": NEWTON_RESIDUAL_SCALE}
+    assert match_method_of(basket, "sac") == "learned_newton_residual_basket"
+    with pytest.raises(ConfigError, match=r"residual_scale=1.0: no learned match method"):
+        match_method_of({"task": "basket", "base": "newton"}, "sac")  # not the method's scale
     with pytest.raises(
         ConfigError, match=r"task='basket', base='nope'.*bases \['newton', 'static'\]"
     ):
