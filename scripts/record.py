@@ -5,7 +5,7 @@
     python scripts/record.py --policy models/ThrowArmReleaseResidual-v0__sac.zip --preset realistic
     python scripts/record.py --task basket --rules hurocup2008 --preset hard   # HuroCup shots
     python scripts/record.py --match --policy adaptive --preset realistic --episodes 2  # matches
-    python scripts/record.py --policy models/ThrowArmMatch-v0__sac.zip --preset realistic
+    python scripts/record.py --policy models/ThrowArmMatch-v0__sac__newton.zip --preset realistic
     python scripts/record.py --task basket --serve            # live, in a browser (URL printed)
     python scripts/record.py --connect rerun+http://127.0.0.1:9876/proxy   # live, to `rerun`
     rerun recordings/throwarm.rrd                             # view it
