@@ -47,7 +47,8 @@ def test_demo_runs_and_its_recording_verifies(tmp_path):
     assert "Baseline throws" in out.stdout and "| nominal | (0.30, 0.05) |" in out.stdout
     assert "| hurocup2015_kid | nominal | 0.310 | swish |" in out.stdout
     assert "| classical adaptive (Newton) |" in out.stdout
-    assert "| ThrowArmMatch-v0__sac.zip |" in out.stdout
+    assert "| throw | ThrowArmMatch-v0__sac__newton.zip |" in out.stdout
+    assert "| basket | ThrowArmMatch-v0__sac__basket-newton.zip |" in out.stdout
     for path in (rrd, basket_rrd):
         verify = rrd_verifies(path)
         assert verify.returncode == 0, verify.stderr
@@ -91,12 +92,22 @@ def _read_recording(path):
     return rows
 
 
-@pytest.mark.parametrize("policy", ["adaptive", "baseline", "model"])
+@pytest.mark.parametrize(
+    "policy",
+    [
+        "adaptive",
+        "baseline",
+        "ThrowArmMatch-v0__sac__newton",
+        "ThrowArmMatch-v0__sac__basket-newton",
+    ],
+)
 def test_record_a_match(policy, tmp_path):
-    """A match (classical adaptive, static baseline, or the shipped match model) is one
-    recording with its throws in order, each described, that verifies and reads back."""
+    """A match (classical adaptive, static baseline, or a shipped match model: the residuals
+    over the classical update, point and basket) is one recording with its throws in order,
+    each described, that verifies and reads back."""
     rrd = tmp_path / "match.rrd"
-    args = ["--policy", str(MODELS / "ThrowArmMatch-v0__sac.zip")] if policy == "model" else [
+    model = policy.startswith("ThrowArmMatch")
+    args = ["--policy", str(MODELS / f"{policy}.zip")] if model else [
         "--match", "--policy", policy]  # fmt: skip
     out = run_script(
         "record.py", *args, "--throws", "3", "--episodes", "1", "--preset", "realistic",
@@ -115,7 +126,8 @@ def test_record_a_match(policy, tmp_path):
     assert len(offsets) == 3  # one signed offset per throw, in time order
     assert len({t for t, v in rows["/plots/q/shoulder"] if v == []}) == 2  # a gap per new throw
     (summary,) = [v for _, v in sorted(rows["/summary"])][-1:]
-    assert "3 episodes" in summary[0] and "match 0, throw 3" in summary[0]
+    count = "3 shots" if "basket" in policy else "3 episodes"  # the basket counts shots
+    assert count in summary[0] and "match 0, throw 3" in summary[0]
 
 
 def test_record_serves_live_until_stopped(tmp_path):
