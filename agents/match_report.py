@@ -259,6 +259,7 @@ def throw_index_plot(runs: Sequence[dict[str, Any]], task: str, path: Path) -> N
                 ax.fill_between(index, low, high, color=drawn.get_color(), alpha=0.15)
         ax.set_title(condition, fontsize=8)
         ax.set_yscale("log")
+        ax.yaxis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
         ax.yaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
         ax.yaxis.set_minor_formatter(ticker.NullFormatter())
         ax.set_xticks(index)
