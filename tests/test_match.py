@@ -393,7 +393,9 @@ def test_the_match_report_from_the_shipped_sweep_is_reproducible(tmp_path, monke
 
     assert tables(first) == tables(second)
     learned = [line for line in first.splitlines() if line.startswith("| learned ")]
-    assert learned and all("| 5 |" in line and "s4: " in line for line in learned)
+    assert learned and all("| 5 |" in line for line in learned)
+    # each seed's value in every condition of both tasks (not in the all-conditions rows)
+    assert sum("s4: " in line for line in learned) == 2 * len(MATCH_CONDITIONS)
     assert "### held-out: realistic x2.5" in first and "realistic x2 " not in first
     assert "over seeds" in first and "over matches" in first
     for task in ("throw", "basket"):
