@@ -157,19 +157,21 @@ def aggregate(runs: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, A
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for method, members in by_method.items():
         task, trained = METHODS[method].task, METHODS[method].trained
-        keys = list(run_scores(members[0], conditions[0]))
+        scores = [[run_scores(r, c) for c in conditions] for r in members]  # [run][condition]
         rows: dict[str, dict[str, Any]] = {
             c: {"n": len(members), "trained": trained} for c in [*conditions, ALL]
         }
-        for k, key in enumerate(keys):
+        if trained:
+            for condition in conditions:
+                rows[condition]["seeds"] = [int(r["seed"]) for r in members]
+        for k, key in enumerate(scores[0][0]):
             if trained:
-                values = np.array([[run_scores(r, c)[key] for c in conditions] for r in members])
+                values = np.array([[cell[key] for cell in run] for run in scores])
                 point, low, high = _iqm_intervals(values)
                 for j, condition in enumerate([*conditions, ALL]):
                     rows[condition][key] = (float(point[j]), float(low[j]), float(high[j]))
                     if condition != ALL:
                         rows[condition][f"{key}/per_seed"] = values[:, j].tolist()
-                        rows[condition]["seeds"] = [int(r["seed"]) for r in members]
             else:
                 for condition in conditions:
                     rows[condition][key] = _match_interval(members[0], condition, key, seed=k)
