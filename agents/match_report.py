@@ -22,8 +22,9 @@ import numpy as np
 from agents.conditions import MATCH_CONDITIONS
 from agents.files import read_json
 from agents.reporting import RESULTS_DIR, Provenance, markdown_table, write_atomically
-from agents.sweep import METHODS
-from throw_env.errors import ConfigError
+from agents.sweep import EVAL_SETS, METHODS
+from throw_env import validation
+from throw_env.errors import ConfigError, settings_check
 
 #: Bootstrap resamples for every interval (rliable's default, as its README uses it).
 REPS = 50_000
@@ -31,33 +32,43 @@ REPS = 50_000
 PROFILE_REPS = 2000
 
 
-def load_runs(sweep_dir: Path) -> list[dict[str, Any]]:
-    """Every finished run of a sweep: its ``done.json`` with ``evaluation`` added.
+def load_runs(sweep_dir: Path, eval_set: str = "test") -> list[dict[str, Any]]:
+    """Every finished run of a sweep: its ``done.json`` with ``evaluation`` (its throws in the
+    set of matches ``eval_set``, :data:`agents.sweep.EVAL_SETS`) and ``evaluations`` (``{set:
+    throws}`` for every set the run has in full) added.
 
     Returns:
         One dict per run folder with a ``done.json``, in the folders' order.
 
     Raises:
-        ConfigError: for a sweep without a finished run, a run without its
-            ``evaluation.json`` or lacking a condition, or a file that is not valid JSON (each
-            named).
+        ConfigError: for an unknown set, a sweep without a finished run, a run without its
+            evaluation of ``eval_set`` or lacking a condition in it, or a file that is not
+            valid JSON (each named).
     """
+    with settings_check():
+        validation.choice("eval_set", eval_set, list(EVAL_SETS))
     runs = []
     for done in sorted(Path(sweep_dir, "runs").glob("*/done.json")):
         record = read_json(done, "finished run's record")
-        evaluation = done.parent / "evaluation.json"
-        if not evaluation.is_file():
-            raise ConfigError(
-                f"{done.parent} has done.json but no evaluation.json: run the sweep's command "
-                "again to evaluate it (its training is kept), or move the folder away"
-            )
-        record["evaluation"] = read_json(evaluation, "evaluation")
-        missing = [c for c in MATCH_CONDITIONS if c not in record["evaluation"]]
-        if missing:
-            raise ConfigError(
-                f"{evaluation} lacks the conditions {missing}: run the sweep's command again "
-                "to evaluate them (the rest is kept)"
-            )
+        record["evaluations"] = {}
+        for name, kept in EVAL_SETS.items():
+            path = done.parent / kept.file
+            evaluation = read_json(path, "evaluation") if path.is_file() else None
+            missing = [c for c in MATCH_CONDITIONS if c not in (evaluation or {})]
+            if name == eval_set and evaluation is None:
+                raise ConfigError(
+                    f"{done.parent} has done.json but no {kept.file} (the {name} matches): run "
+                    "the sweep's command again to evaluate it (its training is kept), or move "
+                    "the folder away"
+                )
+            if name == eval_set and missing:
+                raise ConfigError(
+                    f"{path} lacks the conditions {missing}: run the sweep's command again "
+                    "to evaluate them (the rest is kept)"
+                )
+            if evaluation is not None and not missing:
+                record["evaluations"][name] = evaluation
+        record["evaluation"] = record["evaluations"][eval_set]
         record["folder"] = done.parent.name
         runs.append(record)
     if not runs:
@@ -65,10 +76,13 @@ def load_runs(sweep_dir: Path) -> list[dict[str, Any]]:
     return runs
 
 
-def run_scores(run: dict[str, Any], condition: str) -> dict[str, float]:
+def run_scores(
+    run: dict[str, Any], condition: str, eval_set: str | None = None
+) -> dict[str, float]:
     """One run's scores in one condition: median error (mm) of first throws and of throws
-    2-5, and the share scored of each (basket)."""
-    cell = run["evaluation"][condition]
+    2-5, and the share scored of each (basket); in the report's set of matches, or in
+    ``eval_set``."""
+    cell = (run["evaluation"] if eval_set is None else run["evaluations"][eval_set])[condition]
     error = np.asarray(cell["error"], dtype=float) * 1000.0  # inf: a throw that never landed
     if error.ndim != 2 or error.shape[1] < 2:
         raise ValueError(
@@ -278,11 +292,42 @@ def throw_index_plot(runs: Sequence[dict[str, Any]], task: str, path: Path) -> N
     plt.close(fig)
 
 
-def match_report(sweep_dir: Path, out_dir: Path | None = RESULTS_DIR) -> str:
-    """Build the report from the saved runs of ``sweep_dir``; write ``match.md``,
-    ``match.json`` and the performance profiles into ``out_dir`` (if given)."""
+def set_comparison(runs: Sequence[dict[str, Any]], task: str) -> tuple[list[str], list[list[str]]]:
+    """The later throws' score of each method of ``task`` in every set of matches the runs all
+    have (a trained method's IQM over its seeds, a baseline's value): ``(header, rows)``, one
+    row per condition, or no rows when fewer than two sets are there."""
+    sets = [name for name in EVAL_SETS if all(name in r["evaluations"] for r in runs)]
+    methods = [m for m in dict.fromkeys(r["method"] for r in runs) if METHODS[m].task == task]
+    key = "scored_later" if task == "basket" else "later"
+    header = ["condition"] + [f"{METHODS[m].label}: {' / '.join(sets)}" for m in methods]
+    if len(sets) < 2:
+        return header, []
+    rows = []
+    for condition in MATCH_CONDITIONS:
+        cells = [condition]
+        for method in methods:
+            members = [r for r in runs if r["method"] == method]
+            values = []
+            for name in sets:
+                scores = np.array([run_scores(r, condition, name)[key] for r in members])
+                values.append(float(iqm(scores, axis=0)) if METHODS[method].trained else scores[0])
+            cells.append(" / ".join(f"{v:.1%}" if task == "basket" else f"{v:.2f}" for v in values))
+        rows.append(cells)
+    return header, rows
+
+
+def match_report(
+    sweep_dir: Path, out_dir: Path | None = RESULTS_DIR, eval_set: str = "test"
+) -> str:
+    """Build the report on the set of matches ``eval_set`` (:data:`agents.sweep.EVAL_SETS`)
+    from the saved runs of ``sweep_dir``; write ``match.md``, ``match.json`` and the plots
+    into ``out_dir`` (if given).
+
+    Raises:
+        ConfigError: for an unknown set, or runs that lack it (:func:`load_runs`).
+    """
     sweep_dir = Path(sweep_dir)
-    runs = load_runs(sweep_dir)
+    runs = load_runs(sweep_dir, eval_set)
     table = aggregate(runs)
     manifest = read_json(sweep_dir / "sweep.json", "sweep manifest")
     commands = [i["command"] for i in manifest["invocations"]]
@@ -308,6 +353,9 @@ def match_report(sweep_dir: Path, out_dir: Path | None = RESULTS_DIR) -> str:
         "the runs at once over all machines (down to the longest run, "
         f"{max(r['seconds'] for r in runs) / 60:.0f} min).",
         "",
+        f"This report is on the `{eval_set}` set of matches ({EVAL_SETS[eval_set].about}; "
+        f"match k of a condition is seeded {EVAL_SETS[eval_set].seed:,} + k). Every run also "
+        "plays the other sets of `agents.sweep.EVAL_SETS`, compared at the end. "
         "Each run is evaluated on the same held-out matches per condition: "
         f"{matches} matches of {throws} throws, one robot and one perturbation draw per match; "
         "match k of a condition is the same robot, the same targets and start poses and the "
@@ -374,6 +422,21 @@ def match_report(sweep_dir: Path, out_dir: Path | None = RESULTS_DIR) -> str:
             f"![performance profile]({_profile_name(task)})",
             "",
         ]
+    for task in table:
+        header, rows = set_comparison(runs, task)
+        if rows:
+            what = "share scored" if task == "basket" else "median error (mm)"
+            lines += [
+                f"## The sets of matches compared ({task}: {what} on {later})",
+                "",
+                "The same runs on each set of matches (a trained method: the IQM over its "
+                "seeds; no intervals). A difference between the sets is how much the "
+                "evaluation's matches alone move a number: a margin smaller than it is not "
+                "established.",
+                "",
+                markdown_table(header, rows),
+                "",
+            ]
     text = "\n".join(lines)
     if out_dir is not None:
         out = Path(out_dir)

@@ -8,8 +8,9 @@ matches on held-out seeds, and keep everything in one folder per run.
 existing cluster (every node needs this package installed at the same commit). A run is one
 method (:data:`METHODS`) with one training seed; the analytic baselines are runs without
 training. Each run writes ``{sweep}/runs/{method}__s{seed}/``: the training run folder
-(``agents.training``), ``evaluation.json`` (every throw's landing error and, on the basket,
-whether it scored, per condition and match) and, last, ``done.json``. Re-running the same
+(``agents.training``), one evaluation file per set of matches (:data:`EVAL_SETS`: every throw's
+landing error and, on the basket, whether it scored, per condition and match) and, last,
+``done.json``. Re-running the same
 command skips the runs that have ``done.json``. A run folder without it keeps its training if
 its record says the training finished (``status: finished``) with the settings asked for (env,
 algorithm, seed, budget, hyperparameters, env keyword arguments), and only its evaluation is
@@ -24,9 +25,9 @@ realistic range widened 1.5 and 2.5 times about its nominal value
 damping and a bus delay beyond every training range; :data:`agents.conditions.MATCH_CONDITIONS`).
 (Widened twice is the ``"hard"`` preset itself, which the learned adaptive policy trains on:
 its row is the hard row.)
-A finished run that lacks a condition (one added to :data:`MATCH_CONDITIONS` after it ran) is
-evaluated in that condition only when the sweep is run again; its training and the conditions
-it has are kept.
+A finished run that lacks a condition (one added to :data:`MATCH_CONDITIONS` after it ran) or a
+set of matches (one added to :data:`EVAL_SETS`) is evaluated in that condition or set only when
+the sweep is run again; its training and the evaluations it has are kept.
 """
 
 from __future__ import annotations
@@ -59,8 +60,30 @@ if TYPE_CHECKING:
 
 #: Where sweep folders go by default: ``sweeps/`` in the folder the command runs in.
 SWEEPS_DIR = Path("sweeps")
-#: Where the evaluation matches' seeds start (held out: training seeds lie below 1e6).
-EVAL_MATCH_SEED = 2_000_000
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalSet:
+    """A set of held-out evaluation matches: match ``k`` of every condition is seeded
+    ``seed + k`` (training seeds lie below 1e6), and a run's throws in it are saved in
+    ``file``."""
+
+    seed: int
+    file: str
+    about: str
+
+
+#: The evaluation sets every run plays. Settings (residual scales, correction costs, rewards)
+#: are chosen looking at ``tuning`` only; ``test`` is the set a goal is judged on, whose
+#: numbers no setting was chosen after.
+EVAL_SETS: dict[str, EvalSet] = {
+    "tuning": EvalSet(
+        2_000_000, "evaluation.json", "the matches the methods' settings were chosen on"
+    ),
+    "test": EvalSet(
+        3_000_000, "evaluation-test.json", "matches no setting was chosen after seeing"
+    ),
+}
 #: Seconds to wait for a Ray address to resolve and to accept a connection.
 _ADDRESS_TIMEOUT_S = 5.0
 
@@ -294,8 +317,9 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
     t1 = time.time()
-    evaluation = evaluate_run(method, model_path, spec.matches, spec.throws)
-    write_atomically(run_dir / "evaluation.json", json.dumps(evaluation))
+    for name, eval_set in EVAL_SETS.items():
+        evaluation = evaluate_run(method, model_path, spec.matches, spec.throws, eval_set=name)
+        write_atomically(run_dir / eval_set.file, json.dumps(evaluation))
     done = {
         "spec": dataclasses.asdict(spec),
         "method": spec.method,
@@ -312,36 +336,41 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
     return done
 
 
-def missing_conditions(run_dir: Path) -> list[str]:
-    """The conditions of :data:`MATCH_CONDITIONS` a run's ``evaluation.json`` lacks (all of them if
-    it has none)."""
-    path = run_dir / "evaluation.json"
-    have = read_json(path, "evaluation") if path.is_file() else {}
-    return [name for name in MATCH_CONDITIONS if name not in have]
+def missing_conditions(run_dir: Path) -> dict[str, list[str]]:
+    """Per set of :data:`EVAL_SETS`, the conditions of :data:`MATCH_CONDITIONS` a run's
+    evaluation file lacks (all of them if it has none); only sets that lack some."""
+    missing = {}
+    for name, eval_set in EVAL_SETS.items():
+        path = run_dir / eval_set.file
+        have = read_json(path, "evaluation") if path.is_file() else {}
+        lacks = [condition for condition in MATCH_CONDITIONS if condition not in have]
+        if lacks:
+            missing[name] = lacks
+    return missing
 
 
 def _add_conditions(spec: RunSpec, run_dir: Path) -> dict[str, Any]:
-    """Evaluate a finished run in the conditions it lacks, keep the rest, and note the addition
-    in ``done.json`` (the training and the earlier evaluation stay as they were). A run whose
-    ``evaluation.json`` is missing lacks every condition."""
+    """Evaluate a finished run in the conditions and sets it lacks, keep the rest, and note
+    each addition in ``done.json`` (the training and the earlier evaluations stay as they
+    were). A run whose evaluation file of a set is missing lacks every condition of it."""
     method = METHODS[spec.method]
-    t0 = time.time()
-    missing = missing_conditions(run_dir)
-    path = run_dir / "evaluation.json"
-    evaluation = read_json(path, "evaluation") if path.is_file() else {}
     model_path = run_dir / "model.zip" if method.trained else None
-    evaluation.update(evaluate_run(method, model_path, spec.matches, spec.throws, missing))
     done = read_json(run_dir / "done.json", "finished run's record")
-    done.setdefault("added", []).append(
-        {
-            "conditions": missing,
-            "seconds": round(time.time() - t0, 1),
-            "commit": Provenance.now().commit,
-        }
-    )
-    write_atomically(run_dir / "evaluation.json", json.dumps(evaluation))
-    write_atomically(run_dir / "done.json", json.dumps(done, indent=1))
-    done["seconds"] = done["added"][-1]["seconds"]
+    seconds = 0.0
+    for name, missing in missing_conditions(run_dir).items():
+        t0 = time.time()
+        path = run_dir / EVAL_SETS[name].file
+        evaluation = read_json(path, "evaluation") if path.is_file() else {}
+        evaluation.update(
+            evaluate_run(method, model_path, spec.matches, spec.throws, missing, eval_set=name)
+        )
+        took = round(time.time() - t0, 1)
+        added = {"set": name, "conditions": missing, "seconds": took}
+        done.setdefault("added", []).append({**added, "commit": Provenance.now().commit})
+        seconds += took
+        write_atomically(path, json.dumps(evaluation))
+        write_atomically(run_dir / "done.json", json.dumps(done, indent=1))
+    done["seconds"] = round(seconds, 1)
     return done
 
 
@@ -385,11 +414,18 @@ def evaluate_run(
     matches: int,
     throws: int,
     conditions: Sequence[str] | None = None,
+    eval_set: str = "tuning",
 ) -> dict[str, Any]:
     """The matches of every condition (or of ``conditions``, names of :data:`MATCH_CONDITIONS`):
     ``{condition: {"error": [[m per throw]], "scored": ...}}`` (``scored`` on the basket only),
-    match ``k`` of every condition seeded ``EVAL_MATCH_SEED + k`` whatever the method (the same
-    robots and targets for all)."""
+    match ``k`` of every condition seeded ``EVAL_SETS[eval_set].seed + k`` whatever the method
+    (the same robots and targets for all).
+
+    Raises:
+        ConfigError: for an ``eval_set`` not in :data:`EVAL_SETS`.
+    """
+    with settings_check():
+        first_seed = EVAL_SETS[validation.choice("eval_set", eval_set, list(EVAL_SETS))].seed
     import gymnasium as gym
 
     from agents.models import load_model
@@ -418,7 +454,7 @@ def evaluate_run(
                 kwargs["history"] = match_history(model, method.base)
             env = gym.make("ThrowArmMatch-v0", **kwargs)
             play = _player(method, model, env, residual_env)
-            rows = [play(EVAL_MATCH_SEED + k) for k in range(matches)]
+            rows = [play(first_seed + k) for k in range(matches)]
             env.close()
             out[condition] = {"error": [[e for e, _ in row] for row in rows]}
             if method.task == "basket":
@@ -617,7 +653,8 @@ def runs_to_do(runs: Sequence[RunSpec], runs_dir: Path) -> list[RunSpec]:
             _check_same_world(done, folder)
             missing = missing_conditions(folder)
             if missing:
-                print(f"evaluate {spec.name} in the conditions it lacks: {missing}", flush=True)
+                lacks = "; ".join(f"{name}: {', '.join(c)}" for name, c in missing.items())
+                print(f"evaluate {spec.name} where it lacks an evaluation ({lacks})", flush=True)
                 todo.append(spec)
             else:
                 print(f"skip {spec.name}: finished", flush=True)

@@ -27,10 +27,12 @@ class Args:
     """the sweep folder (scripts/sweep.py --name)"""
     out: Path = RESULTS_DIR
     """output folder"""
+    eval_set: str = "test"
+    """the set of evaluation matches the report is on (agents.sweep.EVAL_SETS)"""
 
 
 def run(args: Args) -> None:
-    print(match_report(args.sweep, args.out))
+    print(match_report(args.sweep, args.out, args.eval_set))
 
 
 if __name__ == "__main__":

@@ -24,6 +24,7 @@ from agents.conditions import MATCH_CONDITIONS
 from agents.match import OFFSET_SCALE, ThrowArmMatchEnv, observation_names
 from agents.models import load_model
 from agents.sweep import (
+    EVAL_SETS,
     METHODS,
     RunSpec,
     SweepConfig,
@@ -349,28 +350,36 @@ def test_a_ray_address_that_answers_passes_the_probe():
     probe_address("auto")  # Ray's own: not probed here
 
 
-def test_a_finished_run_is_evaluated_only_in_a_condition_it_lacks(tmp_path):
-    """A condition added after a run finished: running it again evaluates that one condition
-    and keeps the others and the run's record."""
+def test_a_finished_run_is_evaluated_only_in_a_condition_or_set_it_lacks(tmp_path):
+    """A condition added after a run finished, or a set of matches: running it again
+    evaluates that condition (or set) only and keeps the others and the run's record."""
     spec = RunSpec("newton_adaptive", 0, None, matches=1, throws=2)
     first = run_one(spec, str(tmp_path))
     folder = tmp_path / spec.name
-    evaluation = json.loads((folder / "evaluation.json").read_text())
-    assert list(evaluation) == list(MATCH_CONDITIONS)
+    tuning, test = (folder / EVAL_SETS[name].file for name in ("tuning", "test"))
+    evaluation = json.loads(tuning.read_text())
+    held = json.loads(test.read_text())
+    assert list(evaluation) == list(held) == list(MATCH_CONDITIONS)
+    assert evaluation["realistic"] != held["realistic"]  # other matches
     dropped = "held-out: realistic x1.5"
     kept = {name: v for name, v in evaluation.items() if name != dropped}
-    (folder / "evaluation.json").write_text(json.dumps(kept))
-    assert missing_conditions(folder) == [dropped]
+    tuning.write_text(json.dumps(kept))
+    test.unlink()
+    assert missing_conditions(folder) == {"tuning": [dropped], "test": list(MATCH_CONDITIONS)}
     assert runs_to_do([spec], tmp_path) == [spec]
     assert folder.is_dir() and not list(tmp_path.glob("*.incomplete-*"))  # not moved aside
 
     again = run_one(spec, str(tmp_path))
-    after = json.loads((folder / "evaluation.json").read_text())
+    after = json.loads(tuning.read_text())
     assert after[dropped] == evaluation[dropped]  # the same held-out matches, thrown again
     assert {name: after[name] for name in kept} == kept
-    assert again["added"][0]["conditions"] == [dropped]
+    assert json.loads(test.read_text()) == held
+    assert [(a["set"], a["conditions"]) for a in again["added"]] == [
+        ("tuning", [dropped]),
+        ("test", list(MATCH_CONDITIONS)),
+    ]
     assert again["spec"] == first["spec"] and again["train_seconds"] == first["train_seconds"]
-    assert missing_conditions(folder) == []
+    assert missing_conditions(folder) == {}
     assert runs_to_do([spec], tmp_path) == []
 
 

@@ -12,7 +12,7 @@ import pytest
 from conftest import ROOT, SCRIPTS, signal_when
 
 from agents.match_report import load_runs, match_report
-from agents.sweep import RunSpec, SweepConfig, run_one, run_sweep, runs_to_do, throw_seed
+from agents.sweep import EVAL_SETS, RunSpec, SweepConfig, run_one, run_sweep, runs_to_do, throw_seed
 from throw_env.errors import ConfigError
 
 
@@ -39,7 +39,7 @@ def finished_sweep(tmp_path):
     return tmp_path / "sweep", spec
 
 
-@pytest.mark.parametrize("name", ["done.json", "evaluation.json"])
+@pytest.mark.parametrize("name", ["done.json", "evaluation.json", "evaluation-test.json"])
 def test_a_corrupt_run_file_is_named_in_one_error(name, finished_sweep):
     sweep, spec = finished_sweep
     path = sweep / "runs" / spec.name / name
@@ -51,21 +51,33 @@ def test_a_corrupt_run_file_is_named_in_one_error(name, finished_sweep):
     assert (sweep / "runs" / spec.name).is_dir()  # nothing moved or removed
 
 
-def test_a_run_without_its_evaluation_is_named_and_evaluated_again(finished_sweep):
-    """done.json without evaluation.json: the report names the run and says what to do; the
-    sweep evaluates it again (every condition) and the report is then built."""
+@pytest.mark.parametrize("eval_set", list(EVAL_SETS))
+def test_a_run_without_an_evaluation_is_named_and_evaluated_again(eval_set, finished_sweep):
+    """done.json without one set's evaluation file: the report on that set names the run and
+    says what to do, the report on the other set is built without the comparison of sets, and
+    the sweep evaluates the set again (every condition); the report then compares them."""
     sweep, spec = finished_sweep
     folder = sweep / "runs" / spec.name
-    evaluation = json.loads((folder / "evaluation.json").read_text())
-    (folder / "evaluation.json").unlink()
-    with pytest.raises(
-        ConfigError, match=re.escape(f"{folder} has done.json but no evaluation.json")
-    ):
-        match_report(sweep, None)
+    path = folder / EVAL_SETS[eval_set].file
+    evaluation = json.loads(path.read_text())
+    path.unlink()
+    with pytest.raises(ConfigError, match=re.escape(f"{folder} has done.json but no {path.name}")):
+        match_report(sweep, None, eval_set)
+    (other,) = set(EVAL_SETS) - {eval_set}
+    assert "## The sets of matches compared" not in match_report(sweep, None, other)
     assert runs_to_do([spec], sweep / "runs") == [spec]
     run_one(spec, str(sweep / "runs"))
-    assert json.loads((folder / "evaluation.json").read_text()) == evaluation  # the same throws
-    assert "### held-out: realistic x2.5" in match_report(sweep, None)
+    assert json.loads(path.read_text()) == evaluation  # the same throws
+    text = match_report(sweep, None, eval_set)
+    assert "### held-out: realistic x2.5" in text
+    assert f"This report is on the `{eval_set}` set" in text
+    assert "## The sets of matches compared (throw: median error (mm) on throws 2-2)" in text
+
+
+def test_an_unknown_set_of_matches_is_refused(finished_sweep):
+    sweep, _ = finished_sweep
+    with pytest.raises(ConfigError, match=r"eval_set = 'heldout'; valid: \['tuning', 'test'\]"):
+        match_report(sweep, None, "heldout")
 
 
 def test_a_finished_run_of_another_simulator_is_refused(finished_sweep):
