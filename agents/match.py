@@ -34,7 +34,11 @@ The release residual's: ``[-1, 1]^3``, scaled by ``max_speed_change``, ``max_ang
 ``base="newton"`` the action is a residual over the classical update's, ``clip(a_newton + s a,
 -1, 1)`` with ``s = residual_scale`` (default 1; ``s a`` alone with ``base="static"``): a zero
 action throws exactly as ``NewtonAdaptivePolicy`` would (residual policy learning one level
-up: the learned policy adds only what the misses teach it). The
+up: the learned policy adds only what the misses teach it). With ``residual_gate = g > 0`` (m)
+the agent's part is also scaled by the evidence that the robot is not the model's,
+``min(1, e_max / g)``, ``e_max`` the largest landing offset of the match's throws so far (0 on
+the first throw; ``info["residual_gate"]``): on a robot that throws where the model says, the
+learned part is off, and the match is the classical update's. The
 reward is the throw's (ThrowArm-v0's, or the basket's, with the residual envs' weights: 1 per
 cm of landing error, 1 for a hit). On the basket, ``reward="points"`` pays what the laws pay,
 ``info["points"]`` (2 for a basket anywhere the arm can throw from), with
@@ -102,6 +106,8 @@ POINTS_SHAPING = 0.2
 HISTORY_NAMES = (
     "target_x", "target_z", "speed", "angle", "time", "offset_x_cm", "offset_z_cm", "landed"
 )  # fmt: skip
+#: A history entry's landing offset (cm).
+OFFSET_ENTRIES = slice(HISTORY_NAMES.index("offset_x_cm"), HISTORY_NAMES.index("offset_z_cm") + 1)
 
 
 def observation_names(history: int) -> tuple[str, ...]:
@@ -135,6 +141,8 @@ class ThrowArmMatchEnv(gym.Env):
         residual_scale: what one unit of the agent's action is worth, in the correction's
             action units (> 0): ``a_base + residual_scale * a``, e.g. 0.1 for a residual that
             fine-tunes the classical update within a tenth of the correction's range.
+        residual_gate: the landing offset, m, at which the agent's part is at its full scale
+            (>= 0; 0: always at it; module docstring).
         render_mode: ``None`` or ``"rgb_array"`` (module docstring).
         **env_kwargs: the throw env's other keyword arguments (``rules`` on the basket,
             reward weights, ...).
@@ -165,6 +173,7 @@ class ThrowArmMatchEnv(gym.Env):
         points_shaping: float = POINTS_SHAPING,
         correction_cost: float = 0.0,
         residual_scale: float = 1.0,
+        residual_gate: float = 0.0,
         render_mode: str | None = None,
         **env_kwargs: Any,
     ):
@@ -179,6 +188,7 @@ class ThrowArmMatchEnv(gym.Env):
         self.points_shaping = validation.non_negative("points_shaping", points_shaping)
         self.correction_cost = validation.non_negative("correction_cost", correction_cost)
         self.residual_scale = validation.positive("residual_scale", residual_scale)
+        self.residual_gate = validation.non_negative("residual_gate", residual_gate)
         self.throws = validation.integer("throws", throws, minimum=1, maximum=MAX_THROWS)
         self.history = validation.integer(
             "history", self.throws - 1 if history is None else history, minimum=0
@@ -308,7 +318,8 @@ class ThrowArmMatchEnv(gym.Env):
     def throw_action(self, action: Any) -> tuple[np.ndarray, np.ndarray | None]:
         """The residual env's action for the agent's ``action``, and the base's (None with
         ``base="static"``, where the action goes as it is, times ``residual_scale``):
-        ``clip(a_base + residual_scale * clip(a, -1, 1), -1, 1)``.
+        ``clip(a_base + residual_scale * gate * clip(a, -1, 1), -1, 1)``, ``gate`` from
+        :meth:`gate` (1 without a ``residual_gate``).
 
         Raises:
             ValueError: for an action that is not 3 finite numbers.
@@ -316,13 +327,22 @@ class ThrowArmMatchEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (3,) or not np.all(np.isfinite(a)):
             raise ValueError(f"match action = {a.tolist()}: need 3 finite numbers in [-1, 1]")
+        scale = self.residual_scale * self.gate()
         if self._newton is None:
-            return (
-                a if self.residual_scale == 1.0 else self.residual_scale * np.clip(a, -1, 1)
-            ), None
+            return (a if scale == 1.0 else scale * np.clip(a, -1, 1)), None
         base_action = self._newton(self._match_observation()).astype(np.float64)
-        residual = self.residual_scale * np.clip(a, -1.0, 1.0)
+        residual = scale * np.clip(a, -1.0, 1.0)
         return np.clip(base_action + residual, -1.0, 1.0), base_action
+
+    def gate(self) -> float:
+        """What the agent's part of this throw's action is scaled by: ``min(1, e_max /
+        residual_gate)``, ``e_max`` (m) the largest landing offset of the match's throws so far
+        (as the history holds them, so at most :data:`OFFSET_BOUND`); 1 without a
+        ``residual_gate``, 0 on a match's first throw with one."""
+        if self.residual_gate == 0.0:
+            return 1.0
+        offsets = [np.hypot(*entry[OFFSET_ENTRIES]) / OFFSET_SCALE for entry in self._past]
+        return min(1.0, max(offsets, default=0.0) / self.residual_gate)
 
     def throw_reward(self, residual_reward: float, info: dict[str, Any], action: Any) -> float:
         """A throw's reward (module docstring), from the residual env's ``residual_reward``,
@@ -350,6 +370,8 @@ class ThrowArmMatchEnv(gym.Env):
         ``match_preset`` are added) into the match's history; whether the match is over."""
         context = self._context
         assert context is not None
+        if self.residual_gate > 0.0:
+            info["residual_gate"] = self.gate()  # the throw's (before it enters the history)
         correction = info["correction"]
         applied = (
             (correction.speed_scale - 1.0) / max(self._residual.max_speed_change, 1e-12),

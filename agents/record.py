@@ -216,13 +216,14 @@ def _build_match(
     validation.integer("throws", config.throws, minimum=1)
     task: str = config.task
     rules = config.rules
-    base, scale = "static", 1.0
+    base, scale, gate = "static", 1.0, 0.0
     if path is not None:
         kwargs = model_record(path).get("env_kwargs") or {}
         if env_id == "ThrowArmMatch-v0":
             task = str(kwargs.get("task", "throw"))
             base = str(kwargs.get("base", "static"))  # a residual over the classical update
             scale = float(kwargs.get("residual_scale", 1.0))
+            gate = float(kwargs.get("residual_gate", 0.0))
         else:
             task = "basket" if env_id.startswith("ThrowArmBasket") else "throw"
         if task == "basket" and rules is None:
@@ -233,6 +234,7 @@ def _build_match(
         "throws": config.throws,
         "base": base,
         "residual_scale": scale,
+        "residual_gate": gate,
     }
     if task == "basket":
         match_kwargs["rules"] = hurocup.rules_named(rules or hurocup.DEFAULT_RULES).name

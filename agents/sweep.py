@@ -107,6 +107,8 @@ class Method:
     base: str = "static"
     #: The match env's ``residual_scale`` the method trains and plays with.
     residual_scale: float = 1.0
+    #: The match env's ``residual_gate`` (m) the method trains and plays with.
+    residual_gate: float = 0.0
 
     @property
     def trained(self) -> bool:
@@ -118,6 +120,11 @@ class Method:
 #: realistic and hard robots, about 0.04 of the full range, and a full-range residual's own
 #: imprecision cost more than that (two seeds: docs/results.md).
 NEWTON_RESIDUAL_SCALE = 0.1
+#: The gated residual's learned part is at full scale once a throw of the match has missed by
+#: 1 mm (a perfect robot's misses are hundredths of that, a realistic one's first throw misses
+#: by 4 mm at the median): chosen before it was trained, from those two numbers.
+NEWTON_RESIDUAL_GATE = 0.001
+_GATED = f"base=newton,residual_scale={NEWTON_RESIDUAL_SCALE},residual_gate={NEWTON_RESIDUAL_GATE}"
 
 METHODS: dict[str, Method] = {
     "static_baseline": Method("static baseline", "static"),
@@ -142,6 +149,16 @@ METHODS: dict[str, Method] = {
         env_kwargs=f"base=newton,residual_scale={NEWTON_RESIDUAL_SCALE}",
         base="newton",
         residual_scale=NEWTON_RESIDUAL_SCALE,
+    ),
+    "learned_newton_residual_gated": Method(
+        "learned residual over the classical update, gated by the misses (SAC)",
+        "match",
+        env="ThrowArmMatch-v0",
+        algo="sac",
+        env_kwargs=_GATED,
+        base="newton",
+        residual_scale=NEWTON_RESIDUAL_SCALE,
+        residual_gate=NEWTON_RESIDUAL_GATE,
     ),
     "static_baseline_basket": Method("static baseline", "static", task="basket"),
     "newton_adaptive_basket": Method(
@@ -171,6 +188,17 @@ METHODS: dict[str, Method] = {
         env_kwargs=f"task=basket,base=newton,reward=points,residual_scale={NEWTON_RESIDUAL_SCALE}",
         base="newton",
         residual_scale=NEWTON_RESIDUAL_SCALE,
+    ),
+    "learned_newton_residual_gated_basket": Method(
+        "learned residual over the classical update, gated by the misses (SAC)",
+        "match",
+        task="basket",
+        env="ThrowArmMatch-v0",
+        algo="sac",
+        env_kwargs=f"task=basket,reward=points,{_GATED}",
+        base="newton",
+        residual_scale=NEWTON_RESIDUAL_SCALE,
+        residual_gate=NEWTON_RESIDUAL_GATE,
     ),
 }
 
@@ -447,6 +475,7 @@ def evaluate_run(
                 "throws": throws,
                 "base": method.base,
                 "residual_scale": method.residual_scale,
+                "residual_gate": method.residual_gate,
             }
             if overrides is not None:
                 kwargs["perturbations"] = overrides
@@ -467,8 +496,8 @@ def evaluate_run(
 
 def match_method_of(env_kwargs: dict[str, Any], algo: str) -> str:
     """The name of the learned match method (of :data:`METHODS`) a ``ThrowArmMatch-v0`` model
-    trained with ``env_kwargs`` (its record's) and ``algo`` plays as: the one of its task, base
-    and residual scale (of the same algorithm if there is one).
+    trained with ``env_kwargs`` (its record's) and ``algo`` plays as: the one of its task,
+    base, residual scale and gate (of the same algorithm if there is one).
 
     Raises:
         ConfigError: for a task or base no learned match method has.
@@ -476,18 +505,21 @@ def match_method_of(env_kwargs: dict[str, Any], algo: str) -> str:
     task = str(env_kwargs.get("task", "throw"))
     base = str(env_kwargs.get("base", "static"))
     scale = float(env_kwargs.get("residual_scale", 1.0))
+    gate = float(env_kwargs.get("residual_gate", 0.0))
     kinds = [
         name
         for name, m in METHODS.items()
-        if m.kind == "match" and (m.task, m.base, m.residual_scale) == (task, base, scale)
+        if m.kind == "match"
+        and (m.task, m.base, m.residual_scale, m.residual_gate) == (task, base, scale, gate)
     ]
     if not kinds:
         learned = [m for m in METHODS.values() if m.kind == "match"]
         raise ConfigError(
             f"a ThrowArmMatch-v0 model with task={task!r}, base={base!r}, residual_scale="
-            f"{scale}: no learned match method plays such a model; tasks "
+            f"{scale}, residual_gate={gate}: no learned match method plays such a model; tasks "
             f"{sorted({m.task for m in learned})}, bases {sorted({m.base for m in learned})}, "
-            f"scales {sorted({m.residual_scale for m in learned})}"
+            f"scales {sorted({m.residual_scale for m in learned})}, gates "
+            f"{sorted({m.residual_gate for m in learned})}"
         )
     same_algo = [name for name in kinds if METHODS[name].algo == algo]
     return (same_algo or kinds)[0]

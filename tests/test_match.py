@@ -447,14 +447,41 @@ def test_a_residual_scale_of_s_throws_s_times_the_action(base):
         gym.make("ThrowArmMatch-v0", residual_scale=0.0)
 
 
+@pytest.mark.parametrize("base", ["static", "newton"])
+def test_a_residual_gate_scales_the_action_by_the_largest_miss_so_far(base):
+    """residual_gate=g: throw k of a match throws as the ungated env with the action times
+    min(1, e_max / g), e_max the largest landing error of throws 1..k-1 (0 on the first
+    throw: the base's throw whatever the action), throw after throw of a hard match."""
+    g = 0.004
+    gated = gym.make("ThrowArmMatch-v0", preset="hard", base=base, residual_gate=g)
+    plain = gym.make("ThrowArmMatch-v0", preset="hard", base=base)
+    gated.reset(seed=6)
+    plain.reset(seed=6)
+    worst = 0.0
+    factors = []
+    for action in ([1.0, -1.0, 1.0], [3.0, 0.0, -1.0], [-0.2, 0.9, 0.0], [0.5, 0.5, 0.5]):
+        factor = min(1.0, worst / g)
+        *_, info_g = gated.step(np.array(action))
+        *_, info_p = plain.step(factor * np.clip(action, -1, 1))
+        assert info_g["residual_gate"] == pytest.approx(factor, abs=1e-12)
+        assert info_g["landing_error"] == pytest.approx(info_p["landing_error"], abs=1e-12)
+        worst = max(worst, float(info_g["landing_error"]))
+        factors.append(factor)
+    assert factors[0] == 0.0 and any(0.0 < f < 1.0 for f in factors)  # partly open once
+    with pytest.raises(ValueError, match="residual_gate"):
+        gym.make("ThrowArmMatch-v0", residual_gate=-0.001)
+
+
 def test_a_match_models_record_names_the_method_it_plays_as():
-    from agents.sweep import NEWTON_RESIDUAL_SCALE, match_method_of
+    from agents.sweep import NEWTON_RESIDUAL_GATE, NEWTON_RESIDUAL_SCALE, match_method_of
 
     assert match_method_of({}, "sac") == "learned_adaptive"
     assert match_method_of({"preset": "hard"}, "ppo_lstm") == "learned_adaptive_lstm"
     basket = {"task": "basket", "base": "newton", "residual_scale": NEWTON_RESIDUAL_SCALE}
     assert match_method_of(basket, "sac") == "learned_newton_residual_basket"
-    with pytest.raises(ConfigError, match=r"residual_scale=1.0: no learned match method"):
+    gated = {**basket, "residual_gate": NEWTON_RESIDUAL_GATE}
+    assert match_method_of(gated, "sac") == "learned_newton_residual_gated_basket"
+    with pytest.raises(ConfigError, match=r"residual_scale=1.0, .*: no learned match method"):
         match_method_of({"task": "basket", "base": "newton"}, "sac")  # not the method's scale
     with pytest.raises(
         ConfigError, match=r"task='basket', base='nope'.*bases \['newton', 'static'\]"

@@ -93,6 +93,7 @@ def test_the_sb3_adapter_steps_as_dummy_vec_env() -> None:
     "settings",
     [
         {"task": "throw", "throws": 3},
+        {"task": "throw", "throws": 3, "base": "newton", "residual_gate": 0.002},
         {
             "task": "basket",
             "throws": 2,
@@ -132,5 +133,7 @@ def test_each_match_is_the_single_match_env_with_its_seed(settings: dict[str, An
                     infos["landing_point"][i], info["landing_point"], atol=1e-9
                 )
                 assert infos["throw"][i] == info["throw"]
+                if "residual_gate" in info:
+                    assert infos["residual_gate"][i] == info["residual_gate"]
             np.testing.assert_allclose(obs, obs_v[i], atol=1e-6)  # offsets in cm: 1e-9 m
             ended = bool(terminated[i] or truncated[i])
