@@ -43,19 +43,29 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return "\n".join(lines)
 
 
+#: What the repository's own commands write (sweeps, reports, shipped models): changes there
+#: do not make a checkout's code dirty, so a sweep resumed in its own tracked folder, or a
+#: report rebuilt over the published one, still names a clean commit.
+OUTPUT_PATHS = ("sweeps", "docs/results", "models")
+
+
 def git_commit() -> str:
-    """The checked-out commit (short hash), with ``-dirty`` when tracked files have
-    uncommitted changes; ``unknown`` outside a git checkout."""
+    """The checked-out commit (short hash), with ``-dirty`` when tracked files outside
+    :data:`OUTPUT_PATHS` have uncommitted changes; ``unknown`` outside a git checkout."""
+
+    def git(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True)
+
     try:
-        return subprocess.run(
-            ["git", "describe", "--always", "--dirty", "--abbrev=7"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
+        head = git("rev-parse", "--short=7", "HEAD")
+        if head.returncode != 0:
+            return "unknown"
+        # pathspecs from the repository's top, wherever ROOT sits in it
+        excluded = [f":(top,exclude){path}" for path in OUTPUT_PATHS]
+        changed = git("diff", "--quiet", "HEAD", "--", ":(top)", *excluded).returncode
+    except OSError:
         return "unknown"
+    return head.stdout.strip() + ("-dirty" if changed else "")
 
 
 def changed_since(commit: str, paths: Sequence[str]) -> bool | None:
