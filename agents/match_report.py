@@ -26,6 +26,8 @@ from agents.sweep import EVAL_SETS, METHODS
 from throw_env import validation
 from throw_env.errors import ConfigError, settings_check
 
+#: The sets of matches a report can be on: those with every condition.
+REPORT_SETS = [name for name, s in EVAL_SETS.items() if s.complete]
 #: Bootstrap resamples for every interval (rliable's default, as its README uses it).
 REPS = 50_000
 #: Bootstrap resamples for the performance profiles' bands (rliable's default there).
@@ -46,7 +48,7 @@ def load_runs(sweep_dir: Path, eval_set: str = "test") -> list[dict[str, Any]]:
             valid JSON (each named).
     """
     with settings_check():
-        validation.choice("eval_set", eval_set, list(EVAL_SETS))
+        validation.choice("eval_set", eval_set, REPORT_SETS)
     runs = []
     for done in sorted(Path(sweep_dir, "runs").glob("*/done.json")):
         record = read_json(done, "finished run's record")
@@ -54,7 +56,7 @@ def load_runs(sweep_dir: Path, eval_set: str = "test") -> list[dict[str, Any]]:
         for name, kept in EVAL_SETS.items():
             path = done.parent / kept.file
             evaluation = read_json(path, "evaluation") if path.is_file() else None
-            missing = [c for c in MATCH_CONDITIONS if c not in (evaluation or {})]
+            missing = [c for c in kept.condition_names if c not in (evaluation or {})]
             if name == eval_set and evaluation is None:
                 raise ConfigError(
                     f"{done.parent} has done.json but no {kept.file} (the {name} matches): run "
@@ -237,20 +239,25 @@ def performance_profile(runs: Sequence[dict[str, Any]], task: str, path: Path) -
     plt.close(fig)
 
 
-def by_throw(runs: Sequence[dict[str, Any]], method: str, condition: str) -> np.ndarray:
-    """A method's median landing error (mm) at each throw index of ``condition``'s matches,
-    one row per run: ``(runs, throws)``."""
+def by_throw(
+    runs: Sequence[dict[str, Any]], method: str, condition: str, eval_set: str | None = None
+) -> np.ndarray:
+    """A method's median landing error (mm) at each throw index of ``condition``'s matches
+    (in the report's set, or in ``eval_set``), one row per run: ``(runs, throws)``."""
     rows = []
     for run in (r for r in runs if r["method"] == method):
-        error = np.asarray(run["evaluation"][condition]["error"], dtype=float) * 1000.0
+        cells = run["evaluation"] if eval_set is None else run["evaluations"][eval_set]
+        error = np.asarray(cells[condition]["error"], dtype=float) * 1000.0
         rows.append(np.median(error, axis=0))
     return np.array(rows)
 
 
-def throw_index_plot(runs: Sequence[dict[str, Any]], task: str, path: Path) -> None:
+def throw_index_plot(
+    runs: Sequence[dict[str, Any]], task: str, path: Path, eval_set: str | None = None
+) -> None:
     """Adaptation, shown directly: each method's median error against the throw's index in
-    every condition (one panel each); a trained method's line is the IQM of its seeds'
-    medians, the band their range."""
+    every condition of the report's set (or of ``eval_set``; one panel each); a trained
+    method's line is the IQM of its seeds' medians, the band their range."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -258,14 +265,14 @@ def throw_index_plot(runs: Sequence[dict[str, Any]], task: str, path: Path) -> N
     from matplotlib import ticker
 
     methods = [m for m in dict.fromkeys(r["method"] for r in runs) if METHODS[m].task == task]
-    conditions = list(MATCH_CONDITIONS)
-    cols = 4
+    conditions = list(MATCH_CONDITIONS if eval_set is None else EVAL_SETS[eval_set].condition_names)
+    cols = min(4, len(conditions))
     fig, axes = plt.subplots(
         -(-len(conditions) // cols), cols, figsize=(12, 5.5), squeeze=False, sharex=True
     )
     for ax, condition in zip(axes.flat, conditions, strict=False):
         for method in methods:
-            medians = by_throw(runs, method, condition)
+            medians = by_throw(runs, method, condition, eval_set)
             index = np.arange(1, medians.shape[1] + 1)
             trained = METHODS[method].trained
             line = iqm(medians, axis=0) if trained else medians[0]
@@ -286,7 +293,8 @@ def throw_index_plot(runs: Sequence[dict[str, Any]], task: str, path: Path) -> N
     fig.legend(handles, labels, loc="lower right", fontsize=7)
     fig.supxlabel("throw in the match", fontsize=8)
     fig.supylabel("median landing error (mm, log)", fontsize=8)
-    fig.suptitle(f"Error against the throw's index ({task})", fontsize=9)
+    matches = "" if eval_set is None else f", {EVAL_SETS[eval_set].about}"
+    fig.suptitle(f"Error against the throw's index ({task}{matches})", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -296,7 +304,7 @@ def set_comparison(runs: Sequence[dict[str, Any]], task: str) -> tuple[list[str]
     """The later throws' score of each method of ``task`` in every set of matches the runs all
     have (a trained method's IQM over its seeds, a baseline's value): ``(header, rows)``, one
     row per condition, or no rows when fewer than two sets are there."""
-    sets = [name for name in EVAL_SETS if all(name in r["evaluations"] for r in runs)]
+    sets = [name for name in REPORT_SETS if all(name in r["evaluations"] for r in runs)]
     methods = [m for m in dict.fromkeys(r["method"] for r in runs) if METHODS[m].task == task]
     key = "scored_later" if task == "basket" else "later"
     header = ["condition"] + [f"{METHODS[m].label}: {' / '.join(sets)}" for m in methods]
@@ -416,9 +424,14 @@ def match_report(
                 else "### All conditions (a trained method's IQM over every seed and condition)"
             )
             lines += [title, "", markdown_table(header, rows), ""]
+        lines += [f"![error against the throw's index]({_index_name(task)})", ""]
+        for name in _extra_sets(runs):
+            lines += [
+                f"![error against the throw's index, the {name} set: "
+                f"{EVAL_SETS[name].about}]({_index_name(task, name)})",
+                "",
+            ]
         lines += [
-            f"![error against the throw's index]({_index_name(task)})",
-            "",
             f"![performance profile]({_profile_name(task)})",
             "",
         ]
@@ -446,11 +459,26 @@ def match_report(
         for task in table:
             performance_profile(runs, task, out / _profile_name(task))
             throw_index_plot(runs, task, out / _index_name(task))
+            for name in _extra_sets(runs):
+                throw_index_plot(runs, task, out / _index_name(task, name), name)
     return text
 
 
-def _index_name(task: str) -> str:
-    return f"match_by_throw_{task}.png"
+def _extra_sets(runs: Sequence[dict[str, Any]]) -> list[str]:
+    """The sets of matches with only some conditions (longer matches) that every run has."""
+    return [
+        name
+        for name, s in EVAL_SETS.items()
+        if not s.complete and all(name in r["evaluations"] for r in runs)
+    ]
+
+
+def _index_name(task: str, eval_set: str | None = None) -> str:
+    return (
+        f"match_by_throw_{task}.png"
+        if eval_set is None
+        else f"match_by_throw_{eval_set}_{task}.png"
+    )
 
 
 def _profile_name(task: str) -> str:

@@ -64,13 +64,26 @@ SWEEPS_DIR = Path("sweeps")
 
 @dataclasses.dataclass(frozen=True)
 class EvalSet:
-    """A set of held-out evaluation matches: match ``k`` of every condition is seeded
+    """A set of held-out evaluation matches: match ``k`` of each of its conditions is seeded
     ``seed + k`` (training seeds lie below 1e6), and a run's throws in it are saved in
     ``file``."""
 
     seed: int
     file: str
     about: str
+    #: Throws per match (None: the sweep's ``--throws``).
+    throws: int | None = None
+    #: Its conditions, names of :data:`MATCH_CONDITIONS` (None: all of them).
+    conditions: tuple[str, ...] | None = None
+
+    @property
+    def condition_names(self) -> tuple[str, ...]:
+        return tuple(MATCH_CONDITIONS) if self.conditions is None else self.conditions
+
+    @property
+    def complete(self) -> bool:
+        """Whether the set has every condition (a report can be built on it)."""
+        return self.conditions is None
 
 
 #: The evaluation sets every run plays. Settings (residual scales, correction costs, rewards)
@@ -82,6 +95,15 @@ EVAL_SETS: dict[str, EvalSet] = {
     ),
     "test": EvalSet(
         3_000_000, "evaluation-test.json", "matches no setting was chosen after seeing"
+    ),
+    # adaptation over a longer match than any training's (5 throws), where the classical
+    # update's bus-delay divergence shows
+    "long": EvalSet(
+        4_000_000,
+        "evaluation-long.json",
+        "10-throw matches, twice the training's",
+        throws=10,
+        conditions=("realistic", "hard", "held-out: bus delay 3 steps alone"),
     ),
 }
 #: Seconds to wait for a Ray address to resolve and to accept a connection.
@@ -346,7 +368,14 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
         run_dir.mkdir(parents=True, exist_ok=True)
     t1 = time.time()
     for name, eval_set in EVAL_SETS.items():
-        evaluation = evaluate_run(method, model_path, spec.matches, spec.throws, eval_set=name)
+        evaluation = evaluate_run(
+            method,
+            model_path,
+            spec.matches,
+            eval_set.throws or spec.throws,
+            eval_set.condition_names,
+            eval_set=name,
+        )
         write_atomically(run_dir / eval_set.file, json.dumps(evaluation))
     done = {
         "spec": dataclasses.asdict(spec),
@@ -365,13 +394,13 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
 
 
 def missing_conditions(run_dir: Path) -> dict[str, list[str]]:
-    """Per set of :data:`EVAL_SETS`, the conditions of :data:`MATCH_CONDITIONS` a run's
-    evaluation file lacks (all of them if it has none); only sets that lack some."""
+    """Per set of :data:`EVAL_SETS`, the conditions of the set a run's evaluation file lacks
+    (all of them if it has none); only sets that lack some."""
     missing = {}
     for name, eval_set in EVAL_SETS.items():
         path = run_dir / eval_set.file
         have = read_json(path, "evaluation") if path.is_file() else {}
-        lacks = [condition for condition in MATCH_CONDITIONS if condition not in have]
+        lacks = [condition for condition in eval_set.condition_names if condition not in have]
         if lacks:
             missing[name] = lacks
     return missing
@@ -389,8 +418,9 @@ def _add_conditions(spec: RunSpec, run_dir: Path) -> dict[str, Any]:
         t0 = time.time()
         path = run_dir / EVAL_SETS[name].file
         evaluation = read_json(path, "evaluation") if path.is_file() else {}
+        throws = EVAL_SETS[name].throws or spec.throws
         evaluation.update(
-            evaluate_run(method, model_path, spec.matches, spec.throws, missing, eval_set=name)
+            evaluate_run(method, model_path, spec.matches, throws, missing, eval_set=name)
         )
         took = round(time.time() - t0, 1)
         added = {"set": name, "conditions": missing, "seconds": took}

@@ -11,7 +11,7 @@ import textwrap
 import pytest
 from conftest import ROOT, SCRIPTS, signal_when
 
-from agents.match_report import load_runs, match_report
+from agents.match_report import REPORT_SETS, load_runs, match_report
 from agents.sweep import EVAL_SETS, RunSpec, SweepConfig, run_one, run_sweep, runs_to_do, throw_seed
 from throw_env.errors import ConfigError
 
@@ -39,7 +39,7 @@ def finished_sweep(tmp_path):
     return tmp_path / "sweep", spec
 
 
-@pytest.mark.parametrize("name", ["done.json", "evaluation.json", "evaluation-test.json"])
+@pytest.mark.parametrize("name", ["done.json", *(eval_set.file for eval_set in EVAL_SETS.values())])
 def test_a_corrupt_run_file_is_named_in_one_error(name, finished_sweep):
     sweep, spec = finished_sweep
     path = sweep / "runs" / spec.name / name
@@ -51,7 +51,7 @@ def test_a_corrupt_run_file_is_named_in_one_error(name, finished_sweep):
     assert (sweep / "runs" / spec.name).is_dir()  # nothing moved or removed
 
 
-@pytest.mark.parametrize("eval_set", list(EVAL_SETS))
+@pytest.mark.parametrize("eval_set", REPORT_SETS)
 def test_a_run_without_an_evaluation_is_named_and_evaluated_again(eval_set, finished_sweep):
     """done.json without one set's evaluation file: the report on that set names the run and
     says what to do, the report on the other set is built without the comparison of sets, and
@@ -63,7 +63,7 @@ def test_a_run_without_an_evaluation_is_named_and_evaluated_again(eval_set, fini
     path.unlink()
     with pytest.raises(ConfigError, match=re.escape(f"{folder} has done.json but no {path.name}")):
         match_report(sweep, None, eval_set)
-    (other,) = set(EVAL_SETS) - {eval_set}
+    (other,) = set(REPORT_SETS) - {eval_set}
     assert "## The sets of matches compared" not in match_report(sweep, None, other)
     assert runs_to_do([spec], sweep / "runs") == [spec]
     run_one(spec, str(sweep / "runs"))
@@ -75,9 +75,26 @@ def test_a_run_without_an_evaluation_is_named_and_evaluated_again(eval_set, fini
 
 
 def test_an_unknown_set_of_matches_is_refused(finished_sweep):
+    """A report is on a set with every condition: not an unknown one, nor the long matches'."""
     sweep, _ = finished_sweep
-    with pytest.raises(ConfigError, match=r"eval_set = 'heldout'; valid: \['tuning', 'test'\]"):
-        match_report(sweep, None, "heldout")
+    for name in ("heldout", "long"):
+        with pytest.raises(ConfigError, match=rf"eval_set = '{name}'; valid: \['tuning', 'test'\]"):
+            match_report(sweep, None, name)
+
+
+def test_the_long_matches_are_ten_throws_and_plotted_by_throw(finished_sweep, tmp_path):
+    """The long set: 10-throw matches in its conditions only; the report plots them against
+    the throw's index when every run has them, and is built without them otherwise."""
+    sweep, spec = finished_sweep
+    path = sweep / "runs" / spec.name / EVAL_SETS["long"].file
+    long = json.loads(path.read_text())
+    assert list(long) == list(EVAL_SETS["long"].conditions)
+    assert all(len(match) == 10 for cell in long.values() for match in cell["error"])
+    text = match_report(sweep, tmp_path / "a")
+    assert "(match_by_throw_long_throw.png)" in text
+    assert (tmp_path / "a" / "match_by_throw_long_throw.png").stat().st_size > 0
+    path.unlink()
+    assert "match_by_throw_long" not in match_report(sweep, tmp_path / "b")
 
 
 def test_a_finished_run_of_another_simulator_is_refused(finished_sweep):
