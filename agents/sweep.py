@@ -60,6 +60,9 @@ if TYPE_CHECKING:
 
 #: Where sweep folders go by default: ``sweeps/`` in the folder the command runs in.
 SWEEPS_DIR = Path("sweeps")
+#: The sweep (under :data:`SWEEPS_DIR`) that ``docs/results/match.md`` and the shipped match
+#: models come from.
+PUBLISHED_SWEEP = "match-gated"
 
 
 @dataclasses.dataclass(frozen=True)

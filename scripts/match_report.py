@@ -1,7 +1,7 @@
 """The match report from a sweep's saved runs (rliable IQM and CIs over training seeds).
 
-    python scripts/match_report.py                        # sweeps/match -> docs/results/match.md
-    python scripts/match_report.py --sweep sweeps/other --out /tmp/report
+    python scripts/match_report.py                  # sweeps/match-gated -> docs/results/match.md
+    python scripts/match_report.py --sweep sweeps/match --out docs/results/match-ungated
 
 What the cells are: agents/match_report.py's docstring.
 """
@@ -16,14 +16,14 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from agents import cli
 from agents.match_report import match_report
 from agents.reporting import RESULTS_DIR
-from agents.sweep import SWEEPS_DIR
+from agents.sweep import PUBLISHED_SWEEP, SWEEPS_DIR
 
 
 @dataclasses.dataclass
 class Args:
     """The match report from a sweep's saved runs."""
 
-    sweep: Path = SWEEPS_DIR / "match"
+    sweep: Path = SWEEPS_DIR / PUBLISHED_SWEEP
     """the sweep folder (scripts/sweep.py --name)"""
     out: Path = RESULTS_DIR
     """output folder"""

@@ -26,6 +26,7 @@ from agents.models import load_model
 from agents.sweep import (
     EVAL_SETS,
     METHODS,
+    PUBLISHED_SWEEP,
     RunSpec,
     SweepConfig,
     _player,
@@ -384,16 +385,16 @@ def test_a_finished_run_is_evaluated_only_in_a_condition_or_set_it_lacks(tmp_pat
 
 
 def test_the_match_report_from_the_shipped_sweep_is_reproducible(tmp_path, monkeypatch):
-    """The published report's sweep (sweeps/match: every run's settings and throws) rebuilds to
-    the same tables twice, with five training seeds per learned method and each seed's value
-    beside the IQM. rliable's bootstrap draws from NumPy's global generator, which the report
+    """The published report's sweep (agents.sweep.PUBLISHED_SWEEP: every run's settings and
+    throws) rebuilds to the same tables twice, with five training seeds per learned method,
+    each seed's value beside the IQM, and the long matches plotted. rliable's bootstrap draws from NumPy's global generator, which the report
     does not seed: the points and the per-seed values are the same, the intervals only close
     (here with 200 resamples, not the published report's 50,000, to keep the test short)."""
     from agents import match_report as report
 
     monkeypatch.setattr(report, "REPS", 200)
     monkeypatch.setattr(report, "PROFILE_REPS", 50)
-    sweep = ROOT / "sweeps" / "match"
+    sweep = ROOT / "sweeps" / PUBLISHED_SWEEP
     first = report.match_report(sweep, tmp_path / "a")
     second = report.match_report(sweep, tmp_path / "b")
 
@@ -404,12 +405,18 @@ def test_the_match_report_from_the_shipped_sweep_is_reproducible(tmp_path, monke
     learned = [line for line in first.splitlines() if line.startswith("| learned ")]
     assert learned and all("| 5 |" in line for line in learned)
     # each seed's value in every condition of both tasks (not in the all-conditions rows)
-    assert sum("s4: " in line for line in learned) == 2 * len(MATCH_CONDITIONS)
+    sections = [part.split("\n", 1) for part in first.split("\n### ")[1:]]
+    per_condition = [(title, body) for title, body in sections if "| learned " in body]
+    assert len(per_condition) == 2 * (len(MATCH_CONDITIONS) + 1)
+    for title, body in per_condition:
+        rows = [line for line in body.splitlines() if line.startswith("| learned ")]
+        assert all(("s4: " in row) != title.startswith("All conditions") for row in rows)
     assert "### held-out: realistic x2.5" in first and "realistic x2 " not in first
     assert "over seeds" in first and "over matches" in first
     for task in ("throw", "basket"):
         assert (tmp_path / "a" / f"match_profile_{task}.png").stat().st_size > 0
         assert (tmp_path / "a" / f"match_by_throw_{task}.png").stat().st_size > 0
+        assert (tmp_path / "a" / f"match_by_throw_long_{task}.png").stat().st_size > 0
 
 
 @pytest.mark.parametrize("base", ["static", "newton"])
