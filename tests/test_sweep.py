@@ -88,7 +88,7 @@ def test_the_long_matches_are_ten_throws_and_plotted_by_throw(finished_sweep, tm
     sweep, spec = finished_sweep
     path = sweep / "runs" / spec.name / EVAL_SETS["long"].file
     long = json.loads(path.read_text())
-    assert list(long) == list(EVAL_SETS["long"].conditions)
+    assert list(long) == list(EVAL_SETS["long"].condition_names)
     assert all(len(match) == 10 for cell in long.values() for match in cell["error"])
     text = match_report(sweep, tmp_path / "a")
     assert "(match_by_throw_long_throw.png)" in text
