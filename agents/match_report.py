@@ -84,7 +84,7 @@ def run_scores(
     """One run's scores in one condition: median error (mm) of first throws and of throws
     2-5, and the share scored of each (basket); in the report's set of matches, or in
     ``eval_set``."""
-    cell = (run["evaluation"] if eval_set is None else run["evaluations"][eval_set])[condition]
+    cell = _cells(run, eval_set)[condition]
     error = np.asarray(cell["error"], dtype=float) * 1000.0  # inf: a throw that never landed
     if error.ndim != 2 or error.shape[1] < 2:
         raise ValueError(
@@ -97,6 +97,11 @@ def run_scores(
         out["scored_first"] = float(scored[:, 0].mean())
         out["scored_later"] = float(scored[:, 1:].mean())
     return out
+
+
+def _cells(run: dict[str, Any], eval_set: str | None) -> dict[str, Any]:
+    """A run's throws per condition in the report's set of matches, or in ``eval_set``."""
+    return run["evaluation"] if eval_set is None else run["evaluations"][eval_set]
 
 
 def _iqm_intervals(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -246,8 +251,7 @@ def by_throw(
     (in the report's set, or in ``eval_set``), one row per run: ``(runs, throws)``."""
     rows = []
     for run in (r for r in runs if r["method"] == method):
-        cells = run["evaluation"] if eval_set is None else run["evaluations"][eval_set]
-        error = np.asarray(cells[condition]["error"], dtype=float) * 1000.0
+        error = np.asarray(_cells(run, eval_set)[condition]["error"], dtype=float) * 1000.0
         rows.append(np.median(error, axis=0))
     return np.array(rows)
 

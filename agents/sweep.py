@@ -371,14 +371,7 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
         run_dir.mkdir(parents=True, exist_ok=True)
     t1 = time.time()
     for name, eval_set in EVAL_SETS.items():
-        evaluation = evaluate_run(
-            method,
-            model_path,
-            spec.matches,
-            eval_set.throws or spec.throws,
-            eval_set.condition_names,
-            eval_set=name,
-        )
+        evaluation = _evaluate_set(spec, model_path, name, eval_set.condition_names)
         write_atomically(run_dir / eval_set.file, json.dumps(evaluation))
     done = {
         "spec": dataclasses.asdict(spec),
@@ -421,18 +414,27 @@ def _add_conditions(spec: RunSpec, run_dir: Path) -> dict[str, Any]:
         t0 = time.time()
         path = run_dir / EVAL_SETS[name].file
         evaluation = read_json(path, "evaluation") if path.is_file() else {}
-        throws = EVAL_SETS[name].throws or spec.throws
-        evaluation.update(
-            evaluate_run(method, model_path, spec.matches, throws, missing, eval_set=name)
-        )
+        evaluation.update(_evaluate_set(spec, model_path, name, missing))
         took = round(time.time() - t0, 1)
-        added = {"set": name, "conditions": missing, "seconds": took}
-        done.setdefault("added", []).append({**added, "commit": Provenance.now().commit})
+        done.setdefault("added", []).append(
+            {"set": name, "conditions": missing, "seconds": took, "commit": Provenance.now().commit}
+        )
         seconds += took
         write_atomically(path, json.dumps(evaluation))
         write_atomically(run_dir / "done.json", json.dumps(done, indent=1))
     done["seconds"] = round(seconds, 1)
     return done
+
+
+def _evaluate_set(
+    spec: RunSpec, model_path: Path | None, eval_set: str, conditions: Sequence[str]
+) -> dict[str, Any]:
+    """A run's matches in ``conditions`` of one set of :data:`EVAL_SETS` (:func:`evaluate_run`),
+    of the set's length or, if it has none, the run's."""
+    throws = EVAL_SETS[eval_set].throws or spec.throws
+    return evaluate_run(
+        METHODS[spec.method], model_path, spec.matches, throws, conditions, eval_set=eval_set
+    )
 
 
 def train_config(spec: RunSpec, run_dir: Path) -> TrainConfig:
