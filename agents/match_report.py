@@ -328,6 +328,35 @@ def set_comparison(runs: Sequence[dict[str, Any]], task: str) -> tuple[list[str]
     return header, rows
 
 
+def long_match_table(
+    runs: Sequence[dict[str, Any]], task: str, eval_set: str, split: int
+) -> tuple[list[str], list[list[str]]]:
+    """The matches of ``eval_set`` (longer than the report's ``split`` throws) in two parts:
+    per condition and method of ``task``, the median error (mm) of throws 2 to ``split`` and of
+    the throws after, and on the basket the share scored of each; a trained method's cell is
+    the IQM of its seeds' values. Returns ``(header, rows)``."""
+    methods = [m for m in dict.fromkeys(r["method"] for r in runs) if METHODS[m].task == task]
+    header = ["condition"] + [METHODS[m].label for m in methods]
+    rows = []
+    for condition in EVAL_SETS[eval_set].condition_names:
+        cells = [condition]
+        for method in methods:
+            parts = []  # per run: (error early, error late[, scored early, scored late])
+            for run in (r for r in runs if r["method"] == method):
+                cell = _cells(run, eval_set)[condition]
+                error = np.asarray(cell["error"], dtype=float) * 1000.0
+                values = [np.median(error[:, 1:split]), np.median(error[:, split:])]
+                if "scored" in cell:
+                    scored = np.asarray(cell["scored"], dtype=float)
+                    values += [scored[:, 1:split].mean(), scored[:, split:].mean()]
+                parts.append(values)
+            v = iqm(np.array(parts), axis=0)
+            text = f"{v[0]:.2f} / {v[1]:.2f} mm"
+            cells.append(text + (f"; {v[2]:.1%} / {v[3]:.1%} scored" if len(v) > 2 else ""))
+        rows.append(cells)
+    return header, rows
+
+
 def match_report(
     sweep_dir: Path, out_dir: Path | None = RESULTS_DIR, eval_set: str = "test"
 ) -> str:
@@ -440,6 +469,20 @@ def match_report(
             "",
         ]
     for task in table:
+        for name in _extra_sets(runs):
+            n = len(_cells(runs[0], name)[EVAL_SETS[name].condition_names[0]]["error"][0])
+            header, rows = long_match_table(runs, task, name, throws)
+            lines += [
+                f"## The {name} matches ({task}: {EVAL_SETS[name].about}): throws 2-{throws} / "
+                f"throws {throws + 1}-{n}",
+                "",
+                "Median landing error (and on the basket the share scored) of the throws a "
+                "training match has, then of the later ones; a trained method's cell is the "
+                "IQM of its seeds' values (no intervals).",
+                "",
+                markdown_table(header, rows),
+                "",
+            ]
         header, rows = set_comparison(runs, task)
         if rows:
             what = "share scored" if task == "basket" else "median error (mm)"

@@ -92,6 +92,10 @@ def test_the_long_matches_are_ten_throws_and_plotted_by_throw(finished_sweep, tm
     assert all(len(match) == 10 for cell in long.values() for match in cell["error"])
     text = match_report(sweep, tmp_path / "a")
     assert "(match_by_throw_long_throw.png)" in text
+    assert (
+        "## The long matches (throw: 10-throw matches, twice the training's): throws 2-2 / throws 3-10"
+        in text
+    )
     assert (tmp_path / "a" / "match_by_throw_long_throw.png").stat().st_size > 0
     path.unlink()
     assert "match_by_throw_long" not in match_report(sweep, tmp_path / "b")
