@@ -225,6 +225,19 @@ METHODS: dict[str, Method] = {
         residual_scale=NEWTON_RESIDUAL_SCALE,
         residual_gate=NEWTON_RESIDUAL_GATE,
     ),
+    # The same, rewarded by the points alone (no landing-error shaping): what the shaping buys.
+    # It plays as the shaped method does (the reward is training's only).
+    "learned_newton_residual_gated_basket_unshaped": Method(
+        "learned residual over the classical update, gated, points alone (SAC)",
+        "match",
+        task="basket",
+        env="ThrowArmMatch-v0",
+        algo="sac",
+        env_kwargs=f"task=basket,reward=points,points_shaping=0,{_GATED}",
+        base="newton",
+        residual_scale=NEWTON_RESIDUAL_SCALE,
+        residual_gate=NEWTON_RESIDUAL_GATE,
+    ),
 }
 
 
