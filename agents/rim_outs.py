@@ -1,0 +1,213 @@
+"""Where the basket's misses touch the rim (``docs/results/basket-rim-outs.md``): a diagnosis of
+the throws a policy loses to the rim in a match condition.
+
+For each method (the static baseline and the classical update, :mod:`agents.adaptive`) the
+report plays ``matches`` held-out basket matches of a condition (the tuning set's seeds,
+``agents.sweep.EVAL_SETS["tuning"]``: the matches the sweep's settings were chosen on, so that
+nothing here informs a test-set number) and counts every throw's outcome. For each ``rim_out``
+throw it reads, at the ball's first rim touch (``info["touches"]``), its centre's position
+from the recorded flight (``info["flight"]``, sampled every control step; linear
+interpolation to the touch time):
+
+- ``dx``: along x from the hoop's centre, mm (negative: the near side, towards the robot);
+- ``dz``: above the rim's plane, mm (negative: below it);
+- whether the ball was rising (its height grew over the flight sample around the touch);
+- whether the throw also came down through the rim's plane (``landed_at == "target"``: the
+  free flight from just before the touch would have, ``throw_env.basket.BasketEvents``), which
+  is what a match's history marks as landed, so the classical update uses its offset as if
+  the ball had come down there.
+
+And, for scored and rim-out throws apart, the flight's apex above the rim's plane (mm): a ball
+that peaks just above the rim meets the near rim on its way up.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.conditions import MATCH_CONDITIONS
+from agents.reporting import Provenance, markdown_table, write_report
+from throw_env import validation
+from throw_env.basket import OUTCOMES
+from throw_env.errors import settings_check
+
+#: The methods diagnosed: the two classical ones (no model to load).
+METHODS = ("static", "newton")
+#: The conditions the report diagnoses by default: where the classical update scores least
+#: (large damping) and where it scores less than the static baseline (the bus delay).
+DEFAULT_CONDITIONS = ("held-out: joint damping 0.15 alone", "held-out: bus delay 3 steps alone")
+REPORT = "basket-rim-outs.md"
+TOUCH_HEADER = (
+    "method, condition", "rim-outs", "dx (mm)", "dz (mm)", "rising", "below the rim's plane",
+    "crossed",
+)  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class RimTouch:
+    """A rim-out throw at its first rim touch (module docstring): ``dx``, ``dz`` in mm."""
+
+    dx: float
+    dz: float
+    rising: bool
+    crossed: bool
+
+
+def first_rim_touch(info: dict[str, Any]) -> RimTouch | None:
+    """The ball at its first rim touch, from one basket throw's final ``info``; None if it
+    never touched the rim."""
+    times = [t for t, kind in info["touches"] if kind == "rim"]
+    if not times:
+        return None
+    t = times[0]
+    flight = info["flight"]
+    ts, points = np.asarray(flight.times), np.asarray(flight.points)
+    x, z = np.interp(t, ts, points[:, 0]), np.interp(t, ts, points[:, 1])
+    k = int(np.clip(np.searchsorted(ts, t), 1, len(ts) - 1))  # the sample after the touch
+    hoop = np.asarray(info["hoop"])
+    return RimTouch(
+        dx=1e3 * float(x - hoop[0]),
+        dz=1e3 * float(z - hoop[1]),
+        rising=bool(points[k, 1] > points[k - 1, 1]),
+        crossed=info.get("landed_at") == "target",
+    )
+
+
+def apex_above_rim(info: dict[str, Any]) -> float:
+    """The highest recorded point of the flight above the rim's plane, mm."""
+    return 1e3 * float(np.max(np.asarray(info["flight"].points)[:, 1]) - info["hoop"][1])
+
+
+def play(method: str, condition: str, matches: int, first_seed: int) -> list[dict[str, Any]]:
+    """Every throw's final ``info`` of ``matches`` basket matches of ``method`` in
+    ``condition``, match ``k`` seeded ``first_seed + k`` (the sweep's seeding: the same
+    robots and hoops for every method)."""
+    import gymnasium as gym
+
+    from agents.adaptive import NewtonAdaptivePolicy
+    from baselines.evaluation import play_episode
+
+    robots = MATCH_CONDITIONS[condition]
+    kwargs: dict[str, Any] = {"task": "basket", "preset": robots.preset}
+    overrides = robots.perturbations("basket")
+    if overrides is not None:
+        kwargs["perturbations"] = overrides
+    env = gym.make("ThrowArmMatch-v0", **kwargs)
+    act: Any = (
+        NewtonAdaptivePolicy(env) if method == "newton" else (lambda obs: np.zeros(3, np.float32))
+    )
+    throws: list[dict[str, Any]] = []
+    try:
+        for k in range(matches):
+            obs, _ = env.reset(seed=first_seed + k)
+            play_episode(env, act, obs, on_step=throws.append)
+    finally:
+        env.close()
+    return throws
+
+
+def _range(values: Sequence[float]) -> str:
+    if not values:
+        return "-"
+    return f"{np.median(values):.0f} [{min(values):.0f}, {max(values):.0f}]"
+
+
+def _share(flags: Sequence[bool]) -> str:
+    return f"{sum(flags)} of {len(flags)}" if flags else "-"
+
+
+def rows_of(method: str, condition: str, throws: Sequence[dict[str, Any]]) -> dict[str, list[str]]:
+    """The report's three rows for one method and condition: outcomes, rim touches, apexes."""
+    outcomes = [str(t["outcome"]) for t in throws]
+    scored = [t for t in throws if t["scored"]]
+    rim_outs = [t for t in throws if t["outcome"] == "rim_out"]
+    touches = [r for r in map(first_rim_touch, rim_outs) if r is not None]
+    name = f"{method}, {condition}"
+    return {
+        "outcomes": [
+            name,
+            str(len(throws)),
+            f"{100 * len(scored) / max(1, len(throws)):.1f} %",
+            *(str(outcomes.count(o)) for o in OUTCOMES),
+        ],
+        "touches": [
+            name,
+            str(len(touches)),
+            _range([r.dx for r in touches]),
+            _range([r.dz for r in touches]),
+            _share([r.rising for r in touches]),
+            _share([r.dz < 0 for r in touches]),
+            _share([r.crossed for r in touches]),
+        ],
+        "apex": [
+            name,
+            _range([apex_above_rim(t) for t in scored]),
+            _range([apex_above_rim(t) for t in rim_outs]),
+        ],
+    }
+
+
+def rim_out_report(
+    out_dir: Path,
+    conditions: Sequence[str] = DEFAULT_CONDITIONS,
+    matches: int = 20,
+    argv: Sequence[str] | None = None,
+) -> str:
+    """Play, diagnose and write ``out_dir/basket-rim-outs.md``; returns its text.
+
+    Raises:
+        ConfigError: for a condition not in :data:`agents.conditions.MATCH_CONDITIONS` or a
+            ``matches`` below 1, before anything is played.
+    """
+    from agents.sweep import EVAL_SETS
+
+    with settings_check():
+        for condition in conditions:
+            validation.choice("condition", condition, list(MATCH_CONDITIONS))
+        validation.integer("matches", matches, minimum=1)
+    provenance = Provenance.now(argv)
+    first_seed = EVAL_SETS["tuning"].seed
+    tables: dict[str, list[list[str]]] = {"outcomes": [], "touches": [], "apex": []}
+    for condition in conditions:
+        for method in METHODS:
+            rows = rows_of(method, condition, play(method, condition, matches, first_seed))
+            for key, row in rows.items():
+                tables[key].append(row)
+    text = "\n".join(
+        [
+            "# Where the basket's misses touch the rim",
+            "",
+            provenance.line(),
+            "",
+            f"{matches} basket matches of 5 throws per method and condition, the tuning set's "
+            f"seeds ({first_seed} + k: the sweep's, so the same robots and hoops for both "
+            "methods). What the columns mean: `agents/rim_outs.py`'s docstring.",
+            "",
+            "## Outcomes (every throw, the first included)",
+            "",
+            markdown_table(
+                ["method, condition", "throws", "scored", *OUTCOMES], tables["outcomes"]
+            ),
+            "",
+            "## The rim-outs at their first rim touch",
+            "",
+            "dx: from the hoop's centre along x (negative: the near side); dz: above the rim's "
+            "plane; median [min, max], mm. *crossed*: the throw's history entry says it came "
+            "down through the rim's plane, so the classical update takes its offset as a "
+            "landing.",
+            "",
+            markdown_table(TOUCH_HEADER, tables["touches"]),
+            "",
+            "## The flight's apex above the rim's plane (mm, median [min, max])",
+            "",
+            markdown_table(["method, condition", "scored", "rim-out"], tables["apex"]),
+            "",
+        ]
+    )
+    write_report(out_dir, REPORT, text)
+    return text
