@@ -19,6 +19,10 @@ interpolation to the touch time):
 
 And, for scored and rim-out throws apart, the flight's apex above the rim's plane (mm): a ball
 that peaks just above the rim meets the near rim on its way up.
+
+Last, the share the classical update scores with a constant change of the release angle added
+to each of its throws (:data:`ANGLE_CHANGES`, rad; the match's angle action, which the update
+leaves at zero): whether a steeper or flatter arc alone would save those throws.
 """
 
 from __future__ import annotations
@@ -42,6 +46,9 @@ METHODS = ("static", "newton")
 #: (large damping) and where it scores less than the static baseline (the bus delay).
 DEFAULT_CONDITIONS = ("held-out: joint damping 0.15 alone", "held-out: bus delay 3 steps alone")
 REPORT = "basket-rim-outs.md"
+#: Constant release-angle changes tried on top of the classical update, rad (the match env's
+#: full angle range is +-0.1 rad by default).
+ANGLE_CHANGES = (-0.1, -0.05, 0.0, 0.05, 0.1)
 TOUCH_HEADER = (
     "method, condition", "rim-outs", "dx (mm)", "dz (mm)", "rising", "below the rim's plane",
     "crossed",
@@ -83,10 +90,13 @@ def apex_above_rim(info: dict[str, Any]) -> float:
     return 1e3 * float(np.max(np.asarray(info["flight"].points)[:, 1]) - info["hoop"][1])
 
 
-def play(method: str, condition: str, matches: int, first_seed: int) -> list[dict[str, Any]]:
+def play(
+    method: str, condition: str, matches: int, first_seed: int, angle_change: float = 0.0
+) -> list[dict[str, Any]]:
     """Every throw's final ``info`` of ``matches`` basket matches of ``method`` in
     ``condition``, match ``k`` seeded ``first_seed + k`` (the sweep's seeding: the same
-    robots and hoops for every method)."""
+    robots and hoops for every method); ``angle_change`` (rad) is added to every throw's
+    release angle (through the match's angle action)."""
     import gymnasium as gym
 
     from agents.adaptive import NewtonAdaptivePolicy
@@ -98,9 +108,15 @@ def play(method: str, condition: str, matches: int, first_seed: int) -> list[dic
     if overrides is not None:
         kwargs["perturbations"] = overrides
     env = gym.make("ThrowArmMatch-v0", **kwargs)
-    act: Any = (
+    base: Any = (
         NewtonAdaptivePolicy(env) if method == "newton" else (lambda obs: np.zeros(3, np.float32))
     )
+    match: Any = env.unwrapped
+    tilt = np.array([0.0, angle_change / match.residual.max_angle_change, 0.0])
+
+    def act(obs: Any) -> Any:
+        return np.clip(base(obs) + tilt, -1.0, 1.0)
+
     throws: list[dict[str, Any]] = []
     try:
         for k in range(matches):
@@ -178,6 +194,15 @@ def rim_out_report(
             rows = rows_of(method, condition, play(method, condition, matches, first_seed))
             for key, row in rows.items():
                 tables[key].append(row)
+    tilted = []
+    for condition in conditions:
+        shares = []
+        for angle in ANGLE_CHANGES:
+            throws = play("newton", condition, matches, first_seed, angle)
+            applied = np.median([t["correction"].angle_offset for t in throws])
+            scored = 100 * sum(t["scored"] for t in throws) / len(throws)
+            shares.append(f"{scored:.1f} % ({applied:+.3f})")
+        tilted.append([condition, *shares])
     text = "\n".join(
         [
             "# Where the basket's misses touch the rim",
@@ -206,6 +231,15 @@ def rim_out_report(
             "## The flight's apex above the rim's plane (mm, median [min, max])",
             "",
             markdown_table(["method, condition", "scored", "rim-out"], tables["apex"]),
+            "",
+            "## The classical update with a constant release-angle change",
+            "",
+            "The share scored, every throw of the same matches, with the change (rad) added to "
+            "each throw's release angle; in brackets the median change as applied (rad): the "
+            "env shrinks a correction that breaks a limit of the swing or the throw "
+            '(`info["correction_shrunk"]`).',
+            "",
+            markdown_table(["condition", *(f"{a:+.2f} rad" for a in ANGLE_CHANGES)], tilted),
             "",
         ]
     )

@@ -34,6 +34,15 @@ def test_a_rim_out_is_read_where_the_rim_is() -> None:
             assert apex_above_rim(info) > 0.0  # a basket comes down through the rim's plane
 
 
+def test_an_angle_change_tilts_the_release_by_the_change_as_applied() -> None:
+    flat, tilted = (play("static", DAMPING, 1, 2_000_000, angle)[0] for angle in (0.0, 0.05))
+    applied = tilted["correction"].angle_offset
+    assert 0.0 < applied <= 0.05 and flat["correction"].angle_offset == 0.0
+    angle = [math.atan2(i["release_velocity"][1], i["release_velocity"][0]) for i in (flat, tilted)]
+    # the swing delivers the planned change to within a tenth (the damped arm lags its plan)
+    assert abs((angle[1] - angle[0]) - applied) < 0.1 * applied, (angle, applied)
+
+
 def test_the_script_writes_its_report(tmp_path: Path) -> None:
     out = run_script(
         "rim_outs.py", "--matches", "1", "--conditions", DAMPING, "--out", str(tmp_path),
