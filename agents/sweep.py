@@ -151,6 +151,18 @@ NEWTON_RESIDUAL_SCALE = 0.1
 NEWTON_RESIDUAL_GATE = 0.001
 _GATED = f"base=newton,residual_scale={NEWTON_RESIDUAL_SCALE},residual_gate={NEWTON_RESIDUAL_GATE}"
 
+_GATED_BASKET = Method(
+    "learned residual over the classical update, gated by the misses (SAC)",
+    "match",
+    task="basket",
+    env="ThrowArmMatch-v0",
+    algo="sac",
+    env_kwargs=f"task=basket,reward=points,{_GATED}",
+    base="newton",
+    residual_scale=NEWTON_RESIDUAL_SCALE,
+    residual_gate=NEWTON_RESIDUAL_GATE,
+)
+
 METHODS: dict[str, Method] = {
     "static_baseline": Method("static baseline", "static"),
     "newton_adaptive": Method("classical adaptive (fixed-Jacobian Newton)", "newton"),
@@ -214,29 +226,13 @@ METHODS: dict[str, Method] = {
         base="newton",
         residual_scale=NEWTON_RESIDUAL_SCALE,
     ),
-    "learned_newton_residual_gated_basket": Method(
-        "learned residual over the classical update, gated by the misses (SAC)",
-        "match",
-        task="basket",
-        env="ThrowArmMatch-v0",
-        algo="sac",
-        env_kwargs=f"task=basket,reward=points,{_GATED}",
-        base="newton",
-        residual_scale=NEWTON_RESIDUAL_SCALE,
-        residual_gate=NEWTON_RESIDUAL_GATE,
-    ),
+    "learned_newton_residual_gated_basket": _GATED_BASKET,
     # The same, rewarded by the points alone (no landing-error shaping): what the shaping buys.
     # It plays as the shaped method does (the reward is training's only).
-    "learned_newton_residual_gated_basket_unshaped": Method(
-        "learned residual over the classical update, gated, points alone (SAC)",
-        "match",
-        task="basket",
-        env="ThrowArmMatch-v0",
-        algo="sac",
+    "learned_newton_residual_gated_basket_unshaped": dataclasses.replace(
+        _GATED_BASKET,
+        label="learned residual over the classical update, gated, points alone (SAC)",
         env_kwargs=f"task=basket,reward=points,points_shaping=0,{_GATED}",
-        base="newton",
-        residual_scale=NEWTON_RESIDUAL_SCALE,
-        residual_gate=NEWTON_RESIDUAL_GATE,
     ),
 }
 
