@@ -96,12 +96,20 @@ def play(
     """Every throw's final ``info`` of ``matches`` basket matches of ``method`` in
     ``condition``, match ``k`` seeded ``first_seed + k`` (the sweep's seeding: the same
     robots and hoops for every method); ``angle_change`` (rad) is added to every throw's
-    release angle (through the match's angle action)."""
+    release angle (through the match's angle action).
+
+    Raises:
+        ConfigError: for a ``method`` not in :data:`METHODS` or a ``condition`` not in
+            :data:`agents.conditions.MATCH_CONDITIONS`.
+    """
     import gymnasium as gym
 
     from agents.adaptive import NewtonAdaptivePolicy
     from baselines.evaluation import play_episode
 
+    with settings_check():
+        validation.choice("method", method, METHODS)
+        validation.choice("condition", condition, list(MATCH_CONDITIONS))
     robots = MATCH_CONDITIONS[condition]
     kwargs: dict[str, Any] = {"task": "basket", "preset": robots.preset}
     overrides = robots.perturbations("basket")

@@ -3,9 +3,11 @@
 import math
 from pathlib import Path
 
+import pytest
 from conftest import run_script
 
 from agents.rim_outs import apex_above_rim, first_rim_touch, play
+from throw_env.errors import ConfigError
 from throw_env.throw_arm_basket_v0 import ThrowArmBasketEnv
 
 DAMPING = "held-out: joint damping 0.15 alone"
@@ -51,5 +53,7 @@ def test_the_script_writes_its_report(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr
     text = (tmp_path / "basket-rim-outs.md").read_text()
     assert "at commit `" in text and "| newton, held-out: joint damping 0.15 alone | 5 |" in text
+    with pytest.raises(ConfigError, match="'learned'"):
+        play("learned", DAMPING, 1, 2_000_000)  # not a classical method: refused, not static
     bad = run_script("rim_outs.py", "--conditions", "nope", "--out", str(tmp_path), cwd=tmp_path)
     assert bad.returncode != 0 and "nope" in bad.stderr and "Traceback" not in bad.stderr
