@@ -105,17 +105,13 @@ def play(
     import gymnasium as gym
 
     from agents.adaptive import NewtonAdaptivePolicy
+    from agents.sweep import match_env_kwargs
     from baselines.evaluation import play_episode
 
     with settings_check():
         validation.choice("method", method, METHODS)
         validation.choice("condition", condition, list(MATCH_CONDITIONS))
-    robots = MATCH_CONDITIONS[condition]
-    kwargs: dict[str, Any] = {"task": "basket", "preset": robots.preset}
-    overrides = robots.perturbations("basket")
-    if overrides is not None:
-        kwargs["perturbations"] = overrides
-    env = gym.make("ThrowArmMatch-v0", **kwargs)
+    env = gym.make("ThrowArmMatch-v0", **match_env_kwargs(condition, "basket"))
     base: Any = (
         NewtonAdaptivePolicy(env) if method == "newton" else (lambda obs: np.zeros(3, np.float32))
     )
@@ -196,17 +192,24 @@ def rim_out_report(
         validation.integer("matches", matches, minimum=1)
     provenance = Provenance.now(argv)
     first_seed = EVAL_SETS["tuning"].seed
+    played = {
+        (method, condition): play(method, condition, matches, first_seed)
+        for condition in conditions
+        for method in METHODS
+    }
     tables: dict[str, list[list[str]]] = {"outcomes": [], "touches": [], "apex": []}
-    for condition in conditions:
-        for method in METHODS:
-            rows = rows_of(method, condition, play(method, condition, matches, first_seed))
-            for key, row in rows.items():
-                tables[key].append(row)
+    for (method, condition), throws in played.items():
+        for key, row in rows_of(method, condition, throws).items():
+            tables[key].append(row)
     tilted = []
     for condition in conditions:
         shares = []
         for angle in ANGLE_CHANGES:
-            throws = play("newton", condition, matches, first_seed, angle)
+            throws = (  # no change: the classical update's matches, played above
+                played["newton", condition]
+                if angle == 0.0
+                else play("newton", condition, matches, first_seed, angle)
+            )
             applied = np.median([t["correction"].angle_offset for t in throws])
             scored = 100 * sum(t["scored"] for t in throws) / len(throws)
             shares.append(f"{scored:.1f} % ({applied:+.3f})")

@@ -511,18 +511,13 @@ def evaluate_run(
     out: dict[str, Any] = {}
     try:
         for condition in MATCH_CONDITIONS if conditions is None else conditions:
-            robots = MATCH_CONDITIONS[condition]
-            overrides = robots.perturbations(method.task)
             kwargs: dict[str, Any] = {
-                "task": method.task,
-                "preset": robots.preset,
+                **match_env_kwargs(condition, method.task),
                 "throws": throws,
                 "base": method.base,
                 "residual_scale": method.residual_scale,
                 "residual_gate": method.residual_gate,
             }
-            if overrides is not None:
-                kwargs["perturbations"] = overrides
             if model is not None and method.kind == "match":
                 kwargs["history"] = match_history(model, method.base)
             env = gym.make("ThrowArmMatch-v0", **kwargs)
@@ -536,6 +531,18 @@ def evaluate_run(
         if residual_env is not None:
             residual_env.close()
     return out
+
+
+def match_env_kwargs(condition: str, task: str) -> dict[str, Any]:
+    """``ThrowArmMatch-v0``'s keyword arguments for ``task`` in the robots of ``condition`` (a
+    name of :data:`MATCH_CONDITIONS`): its ``task``, ``preset`` and, if the condition changes
+    the preset's ranges, ``perturbations``."""
+    robots = MATCH_CONDITIONS[condition]
+    kwargs: dict[str, Any] = {"task": task, "preset": robots.preset}
+    overrides = robots.perturbations(task)
+    if overrides is not None:
+        kwargs["perturbations"] = overrides
+    return kwargs
 
 
 def match_method_of(env_kwargs: dict[str, Any], algo: str) -> str:
