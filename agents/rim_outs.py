@@ -20,14 +20,22 @@ interpolation to the touch time):
 And, for scored and rim-out throws apart, the flight's apex above the rim's plane (mm): a ball
 that peaks just above the rim meets the near rim on its way up.
 
-Last, the share the classical update scores with a constant change of the release angle added
+Then the share the classical update scores with a constant change of the release angle added
 to each of its throws (:data:`ANGLE_CHANGES`, rad; the match's angle action, which the update
-leaves at zero): whether a steeper or flatter arc alone would save those throws.
+leaves at zero): whether a steeper or flatter arc alone would save those throws. The angle is a
+re-planned swing, and the env shrinks a change that breaks a limit of it.
+
+Last, in every match condition, the share each method scores with a constant delay of the
+release added to its throws (:data:`TIME_CHANGES`, s; the match's time action: the same swing,
+the grip opened whole control steps later), and the release angle (deg above the horizontal,
+median) the ball leaves the hand at. A release later on the same swing leaves with the hand's
+velocity turned further up: it steepens the arc without asking the arm for anything.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -49,6 +57,9 @@ REPORT = "basket-rim-outs.md"
 #: Constant release-angle changes tried on top of the classical update, rad (the match env's
 #: full angle range is +-0.1 rad by default).
 ANGLE_CHANGES = (-0.1, -0.05, 0.0, 0.05, 0.1)
+#: Constant release delays tried on every method, s (two and four control steps of 4 ms; the
+#: match env's full time range is +-16 ms by default).
+TIME_CHANGES = (0.0, 0.008, 0.016)
 TOUCH_HEADER = (
     "method, condition", "rim-outs", "dx (mm)", "dz (mm)", "rising", "below the rim's plane",
     "crossed",
@@ -90,13 +101,25 @@ def apex_above_rim(info: dict[str, Any]) -> float:
     return 1e3 * float(np.max(np.asarray(info["flight"].points)[:, 1]) - info["hoop"][1])
 
 
+def release_angle(info: dict[str, Any]) -> float:
+    """The direction the ball left the hand in, degrees above the horizontal."""
+    vx, vz = info["release_velocity"]
+    return math.degrees(math.atan2(vz, vx))
+
+
 def play(
-    method: str, condition: str, matches: int, first_seed: int, angle_change: float = 0.0
+    method: str,
+    condition: str,
+    matches: int,
+    first_seed: int,
+    angle_change: float = 0.0,
+    time_change: float = 0.0,
 ) -> list[dict[str, Any]]:
     """Every throw's final ``info`` of ``matches`` basket matches of ``method`` in
     ``condition``, match ``k`` seeded ``first_seed + k`` (the sweep's seeding: the same
     robots and hoops for every method); ``angle_change`` (rad) is added to every throw's
-    release angle (through the match's angle action).
+    release angle and ``time_change`` (s) to its release time (through the match's angle and
+    time actions).
 
     Raises:
         ConfigError: for a ``method`` not in :data:`METHODS` or a ``condition`` not in
@@ -116,7 +139,10 @@ def play(
         NewtonAdaptivePolicy(env) if method == "newton" else (lambda obs: np.zeros(3, np.float32))
     )
     match: Any = env.unwrapped
-    tilt = np.array([0.0, angle_change / match.residual.max_angle_change, 0.0])
+    residual = match.residual
+    tilt = np.array(
+        [0.0, angle_change / residual.max_angle_change, time_change / residual.max_time_change]
+    )
 
     def act(obs: Any) -> Any:
         return np.clip(base(obs) + tilt, -1.0, 1.0)
@@ -172,13 +198,36 @@ def rows_of(method: str, condition: str, throws: Sequence[dict[str, Any]]) -> di
     }
 
 
+def delayed_row(
+    condition: str, matches: int, first_seed: int, played: dict[tuple[str, str], Any]
+) -> list[str]:
+    """The report's row of ``condition`` for the release delays (:data:`TIME_CHANGES`): per
+    method and delay, the share scored and the median release angle; ``played`` holds the
+    matches already played without a delay, by ``(method, condition)``."""
+    cells = []
+    for method in METHODS:
+        for delay in TIME_CHANGES:
+            throws = (
+                played[method, condition]
+                if delay == 0.0 and (method, condition) in played
+                else play(method, condition, matches, first_seed, time_change=delay)
+            )
+            scored = 100 * sum(t["scored"] for t in throws) / len(throws)
+            angle = np.median([release_angle(t) for t in throws])
+            shrunk = sum(t["correction_shrunk"] for t in throws)
+            cells.append(f"{scored:.0f} % ({angle:.1f}; {shrunk})")
+    return [condition, *cells]
+
+
 def rim_out_report(
     out_dir: Path,
     conditions: Sequence[str] = DEFAULT_CONDITIONS,
     matches: int = 20,
     argv: Sequence[str] | None = None,
+    delay_conditions: Sequence[str] = tuple(MATCH_CONDITIONS),
 ) -> str:
     """Play, diagnose and write ``out_dir/basket-rim-outs.md``; returns its text.
+    ``conditions`` are diagnosed in full, ``delay_conditions`` played with release delays.
 
     Raises:
         ConfigError: for a condition not in :data:`agents.conditions.MATCH_CONDITIONS` or a
@@ -187,7 +236,7 @@ def rim_out_report(
     from agents.sweep import EVAL_SETS
 
     with settings_check():
-        for condition in conditions:
+        for condition in (*conditions, *delay_conditions):
             validation.choice("condition", condition, list(MATCH_CONDITIONS))
         validation.integer("matches", matches, minimum=1)
     provenance = Provenance.now(argv)
@@ -214,6 +263,11 @@ def rim_out_report(
             scored = 100 * sum(t["scored"] for t in throws) / len(throws)
             shares.append(f"{scored:.1f} % ({applied:+.3f})")
         tilted.append([condition, *shares])
+    delayed = [delayed_row(c, matches, first_seed, played) for c in delay_conditions]
+    delay_header = [
+        "condition",
+        *(f"{method}, +{1e3 * delay:.0f} ms" for method in METHODS for delay in TIME_CHANGES),
+    ]
     text = "\n".join(
         [
             "# Where the basket's misses touch the rim",
@@ -251,6 +305,20 @@ def rim_out_report(
             '(`info["correction_shrunk"]`).',
             "",
             markdown_table(["condition", *(f"{a:+.2f} rad" for a in ANGLE_CHANGES)], tilted),
+            "",
+            "## Every method with a constant release delay, in every condition",
+            "",
+            "The share scored, every throw of the same matches, with the grip opened the delay "
+            "later (the match's time action, added to the method's own); in brackets the "
+            "median release angle, degrees above the horizontal, and the throws whose "
+            "correction the env shrank for breaking a limit. A damped arm lags its plan and "
+            "lets go on a flatter arc than a realistic one; a later release turns the hand's "
+            "velocity further up. Neither method asks for it: the static baseline corrects "
+            "nothing, and the classical update shifts the release only as far as centring the "
+            "landing point needs, and a flat arc and a steep one can land alike "
+            "(`agents/adaptive.py`).",
+            "",
+            markdown_table(delay_header, delayed),
             "",
         ]
     )

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 from conftest import run_script
 
-from agents.rim_outs import apex_above_rim, first_rim_touch, play
+from agents.rim_outs import apex_above_rim, first_rim_touch, play, release_angle
 from throw_env.errors import ConfigError
 from throw_env.throw_arm_basket_v0 import ThrowArmBasketEnv
 
@@ -45,14 +45,25 @@ def test_an_angle_change_tilts_the_release_by_the_change_as_applied() -> None:
     assert abs((angle[1] - angle[0]) - applied) < 0.1 * applied, (angle, applied)
 
 
+def test_a_later_release_leaves_on_a_steeper_arc_from_the_same_swing() -> None:
+    on_time, late = (play("static", DAMPING, 1, 2_000_000, time_change=t)[0] for t in (0, 0.008))
+    assert late["correction"].time_offset == pytest.approx(0.008)  # two 4 ms control steps
+    assert not late["correction_shrunk"]
+    assert late["release_time"] - on_time["release_time"] == pytest.approx(0.008, abs=1.5e-3)
+    # the hand rotates upward through the release: 8 ms later is degrees steeper
+    assert release_angle(late) - release_angle(on_time) > 1.0, (on_time, late)
+
+
 def test_the_script_writes_its_report(tmp_path: Path) -> None:
     out = run_script(
-        "rim_outs.py", "--matches", "1", "--conditions", DAMPING, "--out", str(tmp_path),
-        cwd=tmp_path,
+        "rim_outs.py", "--matches", "1", "--conditions", DAMPING, "--delay-conditions", DAMPING,
+        "--out", str(tmp_path), cwd=tmp_path,
     )  # fmt: skip
     assert out.returncode == 0, out.stderr
     text = (tmp_path / "basket-rim-outs.md").read_text()
     assert "at commit `" in text and "| newton, held-out: joint damping 0.15 alone | 5 |" in text
+    delays = text.split("release delay, in every condition")[1]
+    assert "| newton, +8 ms |" in delays and f"| {DAMPING} | " in delays
     with pytest.raises(ConfigError, match="'learned'"):
         play("learned", DAMPING, 1, 2_000_000)  # not a classical method: refused, not static
     bad = run_script("rim_outs.py", "--conditions", "nope", "--out", str(tmp_path), cwd=tmp_path)
