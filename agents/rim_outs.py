@@ -30,6 +30,12 @@ release added to its throws (:data:`TIME_CHANGES`, s; the match's time action: t
 the grip opened whole control steps later), and the release angle (deg above the horizontal,
 median) the ball leaves the hand at. A release later on the same swing leaves with the hand's
 velocity turned further up: it steepens the arc without asking the arm for anything.
+
+And what seeing the arc is worth (a prototype, :class:`ArcHold`): the classical update with
+one rule added, fed what the robot's own encoders tell at each release (the hand's velocity, so
+its direction) and the plan. A release that comes out flatter than the model predicts for it
+delays the next one by as much as the model says turns the hand that far up. The match's
+history does not hold the release angle; this diagnosis reads it from the throw's ``info``.
 """
 
 from __future__ import annotations
@@ -43,7 +49,11 @@ from typing import Any
 import numpy as np
 
 from agents.conditions import MATCH_CONDITIONS
+from agents.match import CONTEXT_NAMES
 from agents.reporting import Provenance, markdown_table, write_report
+from baselines.arm_params import ArmParams
+from baselines.kinematics import jacobian
+from baselines.planning import ThrowPlan
 from throw_env import validation
 from throw_env.basket import OUTCOMES
 from throw_env.errors import settings_check
@@ -101,10 +111,94 @@ def apex_above_rim(info: dict[str, Any]) -> float:
     return 1e3 * float(np.max(np.asarray(info["flight"].points)[:, 1]) - info["hoop"][1])
 
 
+def hand_angle(velocity: Any) -> float:
+    """The direction of an ``(x, z)`` velocity, rad above the horizontal."""
+    return math.atan2(float(velocity[1]), float(velocity[0]))
+
+
+def turn_rate(plan: ThrowPlan, params: ArmParams, dt: float) -> float:
+    """How fast the planned hand velocity turns up after the planned release, rad/s: its
+    direction ``atan2(v_z, v_x)``, ``v = J(q) qd``, one control step ``dt`` (s) after the
+    swing's release knot against at it (a delayed release happens in whole control steps)."""
+    t = plan.trajectory.knots[-2].t
+    angles = []
+    for when in (t, t + dt):
+        q, qd, _ = plan.trajectory.evaluate(when)
+        angles.append(hand_angle(jacobian(params, np.asarray(q)) @ np.asarray(qd)))
+    return (angles[1] - angles[0]) / dt
+
+
+class ArcHold:
+    """The classical update with an arc hold, for one ``ThrowArmMatch-v0`` (a prototype).
+
+    After throw ``k`` the robot knows, from its encoders, the angle its hand's velocity left at,
+    ``theta_k``, and the plan's model predicts ``theta_plan_k + w_k s_k`` for it (``s_k`` the
+    release shift as applied, s, ``w_k`` :func:`turn_rate`). Their difference is the arm's lag,
+    ``lag_k`` (rad; negative: a flatter release than the model's). Each later throw gets the
+    classical update's action with the release delayed by ``-mean(lag) / mean(w)`` more when
+    the mean lag is negative (a steeper release than planned is left alone: those score,
+    ``basket-rim-outs.md``).
+    """
+
+    def __init__(self, env: Any):
+        from agents.adaptive import NewtonAdaptivePolicy
+
+        self.match: Any = env.unwrapped
+        self.newton = NewtonAdaptivePolicy(env)
+        self.lags: list[float] = []
+        self.rates: list[float] = []
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        if obs[CONTEXT_NAMES.index("throw")] == 0:  # a new match: a new robot
+            self.lags, self.rates = [], []
+        action = np.asarray(self.newton(obs), dtype=float).copy()
+        lag = float(np.mean(self.lags)) if self.lags else 0.0
+        if lag < 0.0:
+            delay = -lag / float(np.mean(self.rates))
+            action[2] += delay / self.match.residual.max_time_change
+        return np.clip(action, -1.0, 1.0).astype(np.float32)
+
+    def observe(self, info: dict[str, Any]) -> None:
+        """Take a throw's final ``info`` (and the plan it was thrown by)."""
+        policy = self.match.residual.base_policy
+        plan = policy.plan
+        rate = turn_rate(plan, policy.planner.params, policy.dt)
+        shift = info["correction"].time_offset
+        theta = hand_angle(info["hand_velocity_at_release"])
+        self.lags.append(theta - (plan.release_angle + rate * shift))
+        self.rates.append(rate)
+
+
+def play_arc_hold(condition: str, matches: int, first_seed: int) -> list[dict[str, Any]]:
+    """Every throw's final ``info`` of ``matches`` basket matches of :class:`ArcHold` in
+    ``condition`` (seeded as :func:`play`)."""
+    import gymnasium as gym
+
+    from agents.sweep import match_env_kwargs
+    from baselines.evaluation import play_episode
+
+    with settings_check():
+        validation.choice("condition", condition, list(MATCH_CONDITIONS))
+    env = gym.make("ThrowArmMatch-v0", **match_env_kwargs(condition, "basket"))
+    policy = ArcHold(env)
+    throws: list[dict[str, Any]] = []
+
+    def note(info: dict[str, Any]) -> None:
+        throws.append(info)
+        policy.observe(info)
+
+    try:
+        for k in range(matches):
+            obs, _ = env.reset(seed=first_seed + k)
+            play_episode(env, policy, obs, on_step=note)
+    finally:
+        env.close()
+    return throws
+
+
 def release_angle(info: dict[str, Any]) -> float:
     """The direction the ball left the hand in, degrees above the horizontal."""
-    vx, vz = info["release_velocity"]
-    return math.degrees(math.atan2(vz, vx))
+    return math.degrees(hand_angle(info["release_velocity"]))
 
 
 def play(
@@ -203,13 +297,15 @@ def delayed_row(
 ) -> list[str]:
     """The report's row of ``condition`` for the release delays (:data:`TIME_CHANGES`): per
     method and delay, the share scored and the median release angle; ``played`` holds the
-    matches already played without a delay, by ``(method, condition)``."""
+    matches played without a delay, by ``(method, condition)`` (those missing are added)."""
     cells = []
     for method in METHODS:
         for delay in TIME_CHANGES:
+            if delay == 0.0 and (method, condition) not in played:
+                played[method, condition] = play(method, condition, matches, first_seed)
             throws = (
                 played[method, condition]
-                if delay == 0.0 and (method, condition) in played
+                if delay == 0.0
                 else play(method, condition, matches, first_seed, time_change=delay)
             )
             scored = 100 * sum(t["scored"] for t in throws) / len(throws)
@@ -217,6 +313,25 @@ def delayed_row(
             shrunk = sum(t["correction_shrunk"] for t in throws)
             cells.append(f"{scored:.0f} % ({angle:.1f}; {shrunk})")
     return [condition, *cells]
+
+
+def arc_hold_row(
+    condition: str, newton: Sequence[dict[str, Any]], arc: Sequence[dict[str, Any]]
+) -> list[str]:
+    """The report's row of ``condition`` for :class:`ArcHold` against the classical update it
+    adds to (the throws of the same matches): the share scored on throws 2-5 and on every
+    throw, and the median release angle of throws 2-5 (deg)."""
+    cells = [condition]
+    for throws in (newton, arc):
+        later = [t for t in throws if t["throw"] > 0]
+        cells.append(
+            f"{100 * np.mean([t['scored'] for t in later]):.0f} % "
+            f"({100 * np.mean([t['scored'] for t in throws]):.0f} %)"
+        )
+    for throws in (newton, arc):
+        later = [t for t in throws if t["throw"] > 0]
+        cells.append(f"{np.median([release_angle(t) for t in later]):.1f}")
+    return cells
 
 
 def rim_out_report(
@@ -264,6 +379,10 @@ def rim_out_report(
             shares.append(f"{scored:.1f} % ({applied:+.3f})")
         tilted.append([condition, *shares])
     delayed = [delayed_row(c, matches, first_seed, played) for c in delay_conditions]
+    held = [
+        arc_hold_row(c, played["newton", c], play_arc_hold(c, matches, first_seed))
+        for c in delay_conditions
+    ]
     delay_header = [
         "condition",
         *(f"{method}, +{1e3 * delay:.0f} ms" for method in METHODS for delay in TIME_CHANGES),
@@ -319,6 +438,29 @@ def rim_out_report(
             "(`agents/adaptive.py`).",
             "",
             markdown_table(delay_header, delayed),
+            "",
+            "## What seeing the arc is worth: the classical update with an arc hold",
+            "",
+            "A prototype (`agents.rim_outs.ArcHold`): the classical update, and after each "
+            "throw the release angle the robot's encoders give (its hand's velocity at the "
+            "release) against the one the model predicted; a flatter release delays the next "
+            "throws' release by the control steps the model says turn the hand that far up. "
+            "The same matches as above. Share scored on throws 2-5 (every throw in brackets: "
+            "the first throw is the classical update's, which knows nothing yet) and the "
+            "median release angle of throws 2-5, deg. The match's observation does not hold "
+            "the release angle, so no policy of the sweep can do this; the rule's one setting "
+            "(correct flatter arcs only) was read off the table above, on these matches.",
+            "",
+            markdown_table(
+                [
+                    "condition",
+                    "classical: scored",
+                    "with the arc hold: scored",
+                    "classical: angle",
+                    "with the arc hold: angle",
+                ],
+                held,
+            ),
             "",
         ]
     )

@@ -3,10 +3,21 @@
 import math
 from pathlib import Path
 
+import gymnasium as gym
+import numpy as np
 import pytest
 from conftest import run_script
 
-from agents.rim_outs import apex_above_rim, first_rim_touch, play, release_angle
+from agents.rim_outs import (
+    apex_above_rim,
+    first_rim_touch,
+    hand_angle,
+    play,
+    play_arc_hold,
+    release_angle,
+    turn_rate,
+)
+from agents.sweep import match_env_kwargs
 from throw_env.errors import ConfigError
 from throw_env.throw_arm_basket_v0 import ThrowArmBasketEnv
 
@@ -54,6 +65,32 @@ def test_a_later_release_leaves_on_a_steeper_arc_from_the_same_swing() -> None:
     assert release_angle(late) - release_angle(on_time) > 1.0, (on_time, late)
 
 
+def test_the_plans_turn_rate_predicts_how_much_steeper_a_later_release_leaves() -> None:
+    on_time, late = (play("static", "nominal", 1, 2_000_000, time_change=t)[0] for t in (0, 0.008))
+    turned = hand_angle(late["hand_velocity_at_release"]) - hand_angle(
+        on_time["hand_velocity_at_release"]
+    )
+    env = gym.make("ThrowArmMatch-v0", **match_env_kwargs("nominal", "basket"))
+    env.reset(seed=2_000_000)
+    env.step(np.zeros(3, np.float32))  # the same throw, to read its plan
+    policy = env.unwrapped.residual.base_policy  # type: ignore[attr-defined]
+    rate = turn_rate(policy.plan, policy.planner.params, policy.dt)
+    env.close()
+    assert rate > 0.0 and turned == pytest.approx(rate * 0.008, rel=0.1), (rate, turned)
+
+
+def test_the_arc_hold_releases_a_damped_arm_steeper_than_the_classical_update() -> None:
+    newton = play("newton", DAMPING, 2, 2_000_000)
+    held = play_arc_hold(DAMPING, 2, 2_000_000)
+    for a, b in zip(newton, held, strict=True):
+        if a["throw"] == 0:  # nothing seen yet: the classical update's first throw, to the bit
+            assert release_angle(a) == release_angle(b)
+    later = [(a, b) for a, b in zip(newton, held, strict=True) if a["throw"] > 0]
+    steeper = [release_angle(b) - release_angle(a) for a, b in later]
+    assert np.median(steeper) > 2.0, steeper  # degrees: the lag of about 4 deg, mostly undone
+    assert sum(b["scored"] for _, b in later) >= sum(a["scored"] for a, _ in later)
+
+
 def test_the_script_writes_its_report(tmp_path: Path) -> None:
     out = run_script(
         "rim_outs.py", "--matches", "1", "--conditions", DAMPING, "--delay-conditions", DAMPING,
@@ -64,6 +101,7 @@ def test_the_script_writes_its_report(tmp_path: Path) -> None:
     assert "at commit `" in text and "| newton, held-out: joint damping 0.15 alone | 5 |" in text
     delays = text.split("release delay, in every condition")[1]
     assert "| newton, +8 ms |" in delays and f"| {DAMPING} | " in delays
+    assert "| with the arc hold: scored |" in delays.split("with an arc hold")[1]
     with pytest.raises(ConfigError, match="'learned'"):
         play("learned", DAMPING, 1, 2_000_000)  # not a classical method: refused, not static
     bad = run_script("rim_outs.py", "--conditions", "nope", "--out", str(tmp_path), cwd=tmp_path)
