@@ -32,8 +32,8 @@ median) the ball leaves the hand at. A release later on the same swing leaves wi
 velocity turned further up: it steepens the arc without asking the arm for anything.
 
 And what seeing the arc is worth (a prototype, :class:`ArcHold`): the classical update with
-one rule added, fed what the robot's own encoders tell at each release (the hand's velocity, so
-its direction) and the plan. A release that comes out flatter than the model predicts for it
+one rule added, fed the direction of the hand's velocity at each release (a real arm's
+encoders give it; here it is the simulator's) and the plan. A release that comes out flatter than the model predicts for it
 delays the next one by as much as the model says turns the hand that far up. The match's
 history does not hold the release angle; this diagnosis reads it from the throw's ``info``.
 """
@@ -116,10 +116,17 @@ def hand_angle(velocity: Any) -> float:
     return math.atan2(float(velocity[1]), float(velocity[0]))
 
 
+def applied_shift(plan: ThrowPlan) -> float:
+    """The release-time shift a plan was thrown with, s: its release time less its swing's
+    release knot (whole control steps: the planner rounds a correction's ``time_offset``)."""
+    return plan.release_time - plan.trajectory.knots[-2].t
+
+
 def turn_rate(plan: ThrowPlan, params: ArmParams, dt: float) -> float:
-    """How fast the planned hand velocity turns up after the planned release, rad/s: its
-    direction ``atan2(v_z, v_x)``, ``v = J(q) qd``, one control step ``dt`` (s) after the
-    swing's release knot against at it (a delayed release happens in whole control steps)."""
+    """How fast the planned hand velocity turns up after the planned release, rad/s: the change
+    of its direction ``atan2(v_z, v_x)`` (``v = J(q) qd``, m/s) from the swing's release knot
+    to one control step ``dt`` (s) later, over ``dt`` (a delayed release comes in whole control
+    steps). One-sided: the rate a later release meets."""
     t = plan.trajectory.knots[-2].t
     angles = []
     for when in (t, t + dt):
@@ -131,13 +138,16 @@ def turn_rate(plan: ThrowPlan, params: ArmParams, dt: float) -> float:
 class ArcHold:
     """The classical update with an arc hold, for one ``ThrowArmMatch-v0`` (a prototype).
 
-    After throw ``k`` the robot knows, from its encoders, the angle its hand's velocity left at,
-    ``theta_k``, and the plan's model predicts ``theta_plan_k + w_k s_k`` for it (``s_k`` the
-    release shift as applied, s, ``w_k`` :func:`turn_rate`). Their difference is the arm's lag,
-    ``lag_k`` (rad; negative: a flatter release than the model's). Each later throw gets the
-    classical update's action with the release delayed by ``-mean(lag) / mean(w)`` more when
+    After throw ``k`` the robot knows the direction its hand's velocity left in, ``theta_k``
+    (rad above the horizontal; a real arm's joint encoders and kinematics give it, here it is
+    the simulator's hand velocity at the release instant, no encoder model), and the plan
+    predicts ``theta_plan_k + w_k s_k`` for it (``s_k`` the release shift as applied,
+    :func:`applied_shift`, s; ``w_k`` :func:`turn_rate`, rad/s). Their difference is the arm's
+    lag, ``lag_k`` (rad; negative: a flatter release than the model's). Each later throw gets
+    the classical update's action with its release delayed ``-mean(lag) / mean(w)`` s more when
     the mean lag is negative (a steeper release than planned is left alone: those score,
-    ``basket-rim-outs.md``).
+    ``basket-rim-outs.md``), the time action clipped to the match's range (``clipped`` counts
+    the throws where that cut the delay).
     """
 
     def __init__(self, env: Any):
@@ -147,15 +157,17 @@ class ArcHold:
         self.newton = NewtonAdaptivePolicy(env)
         self.lags: list[float] = []
         self.rates: list[float] = []
+        self.clipped = 0
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         if obs[CONTEXT_NAMES.index("throw")] == 0:  # a new match: a new robot
             self.lags, self.rates = [], []
         action = np.asarray(self.newton(obs), dtype=float).copy()
         lag = float(np.mean(self.lags)) if self.lags else 0.0
-        if lag < 0.0:
-            delay = -lag / float(np.mean(self.rates))
-            action[2] += delay / self.match.residual.max_time_change
+        rate = float(np.mean(self.rates)) if self.rates else 0.0
+        if lag < 0.0 and rate > 0.0:  # a hand that does not turn up cannot be helped by waiting
+            action[2] += -lag / rate / self.match.residual.max_time_change
+            self.clipped += action[2] > 1.0
         return np.clip(action, -1.0, 1.0).astype(np.float32)
 
     def observe(self, info: dict[str, Any]) -> None:
@@ -163,15 +175,17 @@ class ArcHold:
         policy = self.match.residual.base_policy
         plan = policy.plan
         rate = turn_rate(plan, policy.planner.params, policy.dt)
-        shift = info["correction"].time_offset
         theta = hand_angle(info["hand_velocity_at_release"])
-        self.lags.append(theta - (plan.release_angle + rate * shift))
+        self.lags.append(theta - (plan.release_angle + rate * applied_shift(plan)))
         self.rates.append(rate)
 
 
-def play_arc_hold(condition: str, matches: int, first_seed: int) -> list[dict[str, Any]]:
+def play_arc_hold(
+    condition: str, matches: int, first_seed: int
+) -> tuple[list[dict[str, Any]], int]:
     """Every throw's final ``info`` of ``matches`` basket matches of :class:`ArcHold` in
-    ``condition`` (seeded as :func:`play`)."""
+    ``condition`` (seeded as :func:`play`), and the throws whose delay the time action's range
+    cut (:attr:`ArcHold.clipped`)."""
     import gymnasium as gym
 
     from agents.sweep import match_env_kwargs
@@ -193,7 +207,7 @@ def play_arc_hold(condition: str, matches: int, first_seed: int) -> list[dict[st
             play_episode(env, policy, obs, on_step=note)
     finally:
         env.close()
-    return throws
+    return throws, policy.clipped
 
 
 def release_angle(info: dict[str, Any]) -> float:
@@ -296,7 +310,8 @@ def delayed_row(
     condition: str, matches: int, first_seed: int, played: dict[tuple[str, str], Any]
 ) -> list[str]:
     """The report's row of ``condition`` for the release delays (:data:`TIME_CHANGES`): per
-    method and delay, the share scored and the median release angle; ``played`` holds the
+    method and delay, the share scored, the median release angle (deg above the horizontal)
+    and the throws whose correction was shrunk; ``played`` holds the
     matches played without a delay, by ``(method, condition)`` (those missing are added)."""
     cells = []
     for method in METHODS:
@@ -316,22 +331,24 @@ def delayed_row(
 
 
 def arc_hold_row(
-    condition: str, newton: Sequence[dict[str, Any]], arc: Sequence[dict[str, Any]]
+    condition: str, newton: Sequence[dict[str, Any]], arc: tuple[list[dict[str, Any]], int]
 ) -> list[str]:
     """The report's row of ``condition`` for :class:`ArcHold` against the classical update it
     adds to (the throws of the same matches): the share scored on throws 2-5 and on every
-    throw, and the median release angle of throws 2-5 (deg)."""
+    throw, the median release angle of throws 2-5 (deg above the horizontal), and the throws
+    whose delay was clipped."""
+    held, clipped = arc
     cells = [condition]
-    for throws in (newton, arc):
+    for throws in (newton, held):
         later = [t for t in throws if t["throw"] > 0]
         cells.append(
             f"{100 * np.mean([t['scored'] for t in later]):.0f} % "
             f"({100 * np.mean([t['scored'] for t in throws]):.0f} %)"
         )
-    for throws in (newton, arc):
+    for throws in (newton, held):
         later = [t for t in throws if t["throw"] > 0]
         cells.append(f"{np.median([release_angle(t) for t in later]):.1f}")
-    return cells
+    return [*cells, str(clipped)]
 
 
 def rim_out_report(
@@ -442,14 +459,16 @@ def rim_out_report(
             "## What seeing the arc is worth: the classical update with an arc hold",
             "",
             "A prototype (`agents.rim_outs.ArcHold`): the classical update, and after each "
-            "throw the release angle the robot's encoders give (its hand's velocity at the "
-            "release) against the one the model predicted; a flatter release delays the next "
-            "throws' release by the control steps the model says turn the hand that far up. "
-            "The same matches as above. Share scored on throws 2-5 (every throw in brackets: "
-            "the first throw is the classical update's, which knows nothing yet) and the "
-            "median release angle of throws 2-5, deg. The match's observation does not hold "
-            "the release angle, so no policy of the sweep can do this; the rule's one setting "
-            "(correct flatter arcs only) was read off the table above, on these matches.",
+            "throw the direction of the hand's velocity at the release (a real arm's encoders "
+            "give it; here it is the simulator's) against the one the plan predicted; a "
+            "flatter release delays the next throws' release by the control steps the plan "
+            "says turn the hand that far up. The same matches as above. Share scored on "
+            "throws 2-5 (every throw in brackets: the first throw is the classical update's, "
+            "which knows nothing yet), the median release angle of throws 2-5, deg, and the "
+            "throws whose delay the time action's range cut (+-16 ms, the classical update's "
+            "own shift included). The match's observation does not hold the release angle, "
+            "so no policy of the sweep can do this; the rule's one setting (correct flatter "
+            "arcs only) was read off the table above, on these matches.",
             "",
             markdown_table(
                 [
@@ -458,6 +477,7 @@ def rim_out_report(
                     "with the arc hold: scored",
                     "classical: angle",
                     "with the arc hold: angle",
+                    "delay clipped",
                 ],
                 held,
             ),

@@ -10,6 +10,7 @@ from conftest import run_script
 
 from agents.rim_outs import (
     apex_above_rim,
+    applied_shift,
     first_rim_touch,
     hand_angle,
     play,
@@ -79,9 +80,28 @@ def test_the_plans_turn_rate_predicts_how_much_steeper_a_later_release_leaves() 
     assert rate > 0.0 and turned == pytest.approx(rate * 0.008, rel=0.1), (rate, turned)
 
 
+def test_a_plans_applied_shift_is_whole_control_steps_of_the_asked_one() -> None:
+    env = gym.make("ThrowArmMatch-v0", **match_env_kwargs("nominal", "basket"))
+    match = env.unwrapped
+    shifts = []
+    for asked in (0.0, 0.006, -0.006):  # 1.5 control steps each way: rounded, not taken as is
+        env.reset(seed=2_000_000)
+        _, _, _, _, info = env.step(np.array([0, 0, asked / 0.016], np.float32))
+        plan = match.residual.base_policy.plan  # type: ignore[attr-defined]
+        assert info["correction"].time_offset == pytest.approx(asked)
+        shifts.append(applied_shift(plan))
+    env.close()
+    step = match.residual.base_policy.dt  # type: ignore[attr-defined]
+    assert shifts[0] == 0.0
+    for shift in shifts[1:]:
+        assert abs(shift) in (pytest.approx(step), pytest.approx(2 * step)), shifts
+        assert abs(abs(shift) - 0.006) <= 0.5 * step + 1e-12
+
+
 def test_the_arc_hold_releases_a_damped_arm_steeper_than_the_classical_update() -> None:
     newton = play("newton", DAMPING, 2, 2_000_000)
-    held = play_arc_hold(DAMPING, 2, 2_000_000)
+    held, clipped = play_arc_hold(DAMPING, 2, 2_000_000)
+    assert clipped == 0  # a lag of a few degrees is a few ms, well inside the range
     for a, b in zip(newton, held, strict=True):
         if a["throw"] == 0:  # nothing seen yet: the classical update's first throw, to the bit
             assert release_angle(a) == release_angle(b)
