@@ -33,9 +33,10 @@ velocity turned further up: it steepens the arc without asking the arm for anyth
 
 And what seeing the arc is worth (a prototype, :class:`ArcHold`): the classical update with
 one rule added, fed the direction of the hand's velocity at each release (a real arm's
-encoders give it; here it is the simulator's) and the plan. A release that comes out flatter than the model predicts for it
-delays the next one by as much as the model says turns the hand that far up. The match's
-history does not hold the release angle; this diagnosis reads it from the throw's ``info``.
+encoders give it; here it is the simulator's) and the plan. A release that comes out flatter
+than the model predicts for it delays the next one by as much as the model says turns the hand
+that far up. The match's history does not hold the release angle; this diagnosis reads it from
+the throw's ``info``.
 """
 
 from __future__ import annotations
@@ -311,8 +312,8 @@ def delayed_row(
 ) -> list[str]:
     """The report's row of ``condition`` for the release delays (:data:`TIME_CHANGES`): per
     method and delay, the share scored, the median release angle (deg above the horizontal)
-    and the throws whose correction was shrunk; ``played`` holds the
-    matches played without a delay, by ``(method, condition)`` (those missing are added)."""
+    and the throws whose correction was shrunk; ``played`` holds the matches played without a
+    delay, by ``(method, condition)`` (those missing are added)."""
     cells = []
     for method in METHODS:
         for delay in TIME_CHANGES:
