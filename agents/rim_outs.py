@@ -187,6 +187,26 @@ def play_arc_hold(
     """Every throw's final ``info`` of ``matches`` basket matches of :class:`ArcHold` in
     ``condition`` (seeded as :func:`play`), and the throws whose delay the time action's range
     cut (:attr:`ArcHold.clipped`)."""
+    held: list[ArcHold] = []
+
+    def policy(env: Any) -> tuple[Any, Any]:
+        held.append(ArcHold(env))
+        return held[0], held[0].observe
+
+    throws = _play_matches(condition, matches, first_seed, policy)
+    return throws, held[0].clipped
+
+
+def _play_matches(
+    condition: str, matches: int, first_seed: int, policy: Any
+) -> list[dict[str, Any]]:
+    """Every throw's final ``info`` of ``matches`` basket matches in ``condition``, match ``k``
+    seeded ``first_seed + k``, played by ``policy(env)``'s ``(act, observe)``: ``act(obs)`` is
+    the action, ``observe(info)`` (or None) is told each throw's final ``info``.
+
+    Raises:
+        ConfigError: for a ``condition`` not in :data:`agents.conditions.MATCH_CONDITIONS`.
+    """
     import gymnasium as gym
 
     from agents.sweep import match_env_kwargs
@@ -195,20 +215,21 @@ def play_arc_hold(
     with settings_check():
         validation.choice("condition", condition, list(MATCH_CONDITIONS))
     env = gym.make("ThrowArmMatch-v0", **match_env_kwargs(condition, "basket"))
-    policy = ArcHold(env)
+    act, observe = policy(env)
     throws: list[dict[str, Any]] = []
 
     def note(info: dict[str, Any]) -> None:
         throws.append(info)
-        policy.observe(info)
+        if observe is not None:
+            observe(info)
 
     try:
         for k in range(matches):
             obs, _ = env.reset(seed=first_seed + k)
-            play_episode(env, policy, obs, on_step=note)
+            play_episode(env, act, obs, on_step=note)
     finally:
         env.close()
-    return throws, policy.clipped
+    return throws
 
 
 def release_angle(info: dict[str, Any]) -> float:
@@ -234,36 +255,24 @@ def play(
         ConfigError: for a ``method`` not in :data:`METHODS` or a ``condition`` not in
             :data:`agents.conditions.MATCH_CONDITIONS`.
     """
-    import gymnasium as gym
-
     from agents.adaptive import NewtonAdaptivePolicy
-    from agents.sweep import match_env_kwargs
-    from baselines.evaluation import play_episode
 
     with settings_check():
         validation.choice("method", method, METHODS)
-        validation.choice("condition", condition, list(MATCH_CONDITIONS))
-    env = gym.make("ThrowArmMatch-v0", **match_env_kwargs(condition, "basket"))
-    base: Any = (
-        NewtonAdaptivePolicy(env) if method == "newton" else (lambda obs: np.zeros(3, np.float32))
-    )
-    match: Any = env.unwrapped
-    residual = match.residual
-    tilt = np.array(
-        [0.0, angle_change / residual.max_angle_change, time_change / residual.max_time_change]
-    )
 
-    def act(obs: Any) -> Any:
-        return np.clip(base(obs) + tilt, -1.0, 1.0)
+    def policy(env: Any) -> tuple[Any, None]:
+        base: Any = (
+            NewtonAdaptivePolicy(env)
+            if method == "newton"
+            else (lambda obs: np.zeros(3, np.float32))
+        )
+        residual = env.unwrapped.residual
+        tilt = np.array(
+            [0.0, angle_change / residual.max_angle_change, time_change / residual.max_time_change]
+        )
+        return (lambda obs: np.clip(base(obs) + tilt, -1.0, 1.0)), None
 
-    throws: list[dict[str, Any]] = []
-    try:
-        for k in range(matches):
-            obs, _ = env.reset(seed=first_seed + k)
-            play_episode(env, act, obs, on_step=throws.append)
-    finally:
-        env.close()
-    return throws
+    return _play_matches(condition, matches, first_seed, policy)
 
 
 def _range(values: Sequence[float]) -> str:
@@ -339,17 +348,14 @@ def arc_hold_row(
     throw, the median release angle of throws 2-5 (deg above the horizontal), and the throws
     whose delay was clipped."""
     held, clipped = arc
-    cells = [condition]
-    for throws in (newton, held):
-        later = [t for t in throws if t["throw"] > 0]
-        cells.append(
-            f"{100 * np.mean([t['scored'] for t in later]):.0f} % "
-            f"({100 * np.mean([t['scored'] for t in throws]):.0f} %)"
-        )
-    for throws in (newton, held):
-        later = [t for t in throws if t["throw"] > 0]
-        cells.append(f"{np.median([release_angle(t) for t in later]):.1f}")
-    return [*cells, str(clipped)]
+    both = [(throws, [t for t in throws if t["throw"] > 0]) for throws in (newton, held)]
+    scored = [
+        f"{100 * np.mean([t['scored'] for t in later]):.0f} % "
+        f"({100 * np.mean([t['scored'] for t in throws]):.0f} %)"
+        for throws, later in both
+    ]
+    angles = [f"{np.median([release_angle(t) for t in later]):.1f}" for _, later in both]
+    return [condition, *scored, *angles, str(clipped)]
 
 
 def rim_out_report(

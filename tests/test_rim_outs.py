@@ -83,10 +83,11 @@ def test_the_plans_turn_rate_predicts_how_much_steeper_a_later_release_leaves() 
 def test_a_plans_applied_shift_is_whole_control_steps_of_the_asked_one() -> None:
     env = gym.make("ThrowArmMatch-v0", **match_env_kwargs("nominal", "basket"))
     match = env.unwrapped
+    full = match.residual.max_time_change  # type: ignore[attr-defined]
     shifts = []
     for asked in (0.0, 0.006, -0.006):  # 1.5 control steps each way: rounded, not taken as is
         env.reset(seed=2_000_000)
-        _, _, _, _, info = env.step(np.array([0, 0, asked / 0.016], np.float32))
+        _, _, _, _, info = env.step(np.array([0, 0, asked / full], np.float32))
         plan = match.residual.base_policy.plan  # type: ignore[attr-defined]
         assert info["correction"].time_offset == pytest.approx(asked)
         shifts.append(applied_shift(plan))
