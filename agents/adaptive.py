@@ -33,17 +33,34 @@ apart, and more throws average the scatter. The next throw is corrected by ``c*`
 the time shift to control steps; the estimate uses the shift as applied).
 
 It acts on :class:`agents.match.ThrowArmMatchEnv` observations and has SB3's ``predict``.
+
+The arc hold. A flat arc and a steep one can land alike, so the landing offsets above cannot
+tell a robot whose arm lags its plan, and lets go on a flatter arc than the model's, from one
+that does not; on the basket the flat arc meets the near rim (``docs/results/basket-rim-outs.md``).
+After throw ``k`` the robot knows the direction its hand's velocity left in, ``theta_k`` (rad
+above the horizontal; a real arm's joint encoders and kinematics give it, here it is the
+simulator's hand velocity at the release), and the plan predicts ``phi_k + w_k s_k`` for it
+(``phi_k`` the planned release angle, ``s_k`` the release shift as applied,
+:func:`applied_shift`, s; ``w_k`` the planned hand velocity's turn rate just after the release,
+:func:`turn_rate`, rad/s). Their difference is the arc's lag, ``lag_k = theta_k - phi_k - w_k
+s_k`` (:func:`release_arc`; negative: flatter than the model's). With ``base="arc_hold"`` a match
+delays each later throw's release by :func:`arc_hold_delay`, ``-mean(lag) / mean(w)`` s when the
+mean lag is negative (the control steps the plan says turn the hand that far up) and 0 otherwise
+(a steeper release than planned scores; the rule's one setting, read off the tuning matches),
+on top of the classical update's action.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from agents.match import CONTEXT_NAMES, HISTORY_NAMES, OFFSET_SCALE, ThrowArmMatchEnv
+from baselines.arm_params import ArmParams
 from baselines.kinematics import forward_kinematics, jacobian
 from baselines.planning import ThrowPlan, ThrowPlanner, physics_of, release_shift
 from throw_env import ballistics, validation
@@ -220,3 +237,53 @@ class NewtonAdaptivePolicy:
                 f"(n_envs, {self.observation_size})"
             )
         return np.stack([self(row) for row in obs]), None
+
+
+# --- The arc hold (module docstring) --------------------------------------------------------
+
+
+def hand_angle(velocity: Any) -> float:
+    """The direction of an ``(x, z)`` velocity, rad above the horizontal."""
+    return math.atan2(float(velocity[1]), float(velocity[0]))
+
+
+def applied_shift(plan: ThrowPlan) -> float:
+    """The release-time shift a plan was thrown with, s: its release time less its swing's
+    release knot (whole control steps: the planner rounds a correction's ``time_offset``)."""
+    return plan.release_time - plan.trajectory.knots[-2].t
+
+
+def turn_rate(plan: ThrowPlan, params: ArmParams, dt: float) -> float:
+    """How fast the planned hand velocity turns up after the planned release, rad/s: the change
+    of its direction ``atan2(v_z, v_x)`` (``v = J(q) qd``, m/s) from the swing's release knot
+    to one control step ``dt`` (s) later, over ``dt`` (a delayed release comes in whole control
+    steps). One-sided: the rate a later release meets."""
+    t = plan.trajectory.knots[-2].t
+    angles = []
+    for when in (t, t + dt):
+        q, qd, _ = plan.trajectory.evaluate(when)
+        angles.append(hand_angle(jacobian(params, np.asarray(q)) @ np.asarray(qd)))
+    return (angles[1] - angles[0]) / dt
+
+
+def release_arc(
+    plan: ThrowPlan, hand_velocity: Any, params: ArmParams, dt: float
+) -> tuple[float, float]:
+    """``(lag, w)`` of a throw made by ``plan``: the arc's lag, rad (``hand_velocity`` at the
+    release, ``(x, z)`` m/s, against the plan's prediction, module docstring), and the plan's
+    :func:`turn_rate` ``w``, rad/s (``params``: the planner's arm; ``dt``: the control period,
+    s)."""
+    rate = turn_rate(plan, params, dt)
+    predicted = plan.release_angle + rate * applied_shift(plan)
+    return hand_angle(hand_velocity) - predicted, rate
+
+
+def arc_hold_delay(arcs: Sequence[tuple[float, float]]) -> float:
+    """The arc hold's release delay, s (>= 0), from the ``(lag, w)`` of a match's throws so far
+    (:func:`release_arc`): ``-mean(lag) / mean(w)`` when the mean lag is negative and the mean
+    turn rate positive (a hand that does not turn up cannot be helped by waiting), else 0."""
+    if not arcs:
+        return 0.0
+    lag = float(np.mean([a[0] for a in arcs]))
+    rate = float(np.mean([a[1] for a in arcs]))
+    return -lag / rate if lag < 0.0 and rate > 0.0 else 0.0

@@ -26,7 +26,12 @@ clipped to +-:data:`OFFSET_BOUND`. ``MATCH_OBSERVATION_NAMES`` names every entry
 
 With ``base="newton"`` three more entries follow: the classical update's action for this
 throw (:class:`agents.adaptive.NewtonAdaptivePolicy` on the entries above), ``base_speed``,
-``base_angle``, ``base_time``, in action units.
+``base_angle``, ``base_time``, in action units. With ``base="arc_hold"`` they are the classical
+update's action with the arc hold's release delay added (``agents/adaptive.py``: the release
+of a match whose arcs came out flatter than the plan's is held back until the hand has turned
+that far up), and one more follows, ``release_lag_deg``: the mean lag of the match's arcs so
+far (the hand velocity's direction at release less the plan's, deg, clipped to
++-:data:`LAG_BOUND`; 0 before the first throw).
 
 ## Action, reward, end
 The release residual's: ``[-1, 1]^3``, scaled by ``max_speed_change``, ``max_angle_change`` and
@@ -34,7 +39,8 @@ The release residual's: ``[-1, 1]^3``, scaled by ``max_speed_change``, ``max_ang
 ``base="newton"`` the action is a residual over the classical update's, ``clip(a_newton + s a,
 -1, 1)`` with ``s = residual_scale`` (default 1; ``s a`` alone with ``base="static"``): a zero
 action throws exactly as ``NewtonAdaptivePolicy`` would (residual policy learning one level
-up: the learned policy adds only what the misses teach it). With ``residual_gate = g > 0`` (m)
+up: the learned policy adds only what the misses teach it); ``base="arc_hold"`` likewise over
+the classical update with the arc hold. With ``residual_gate = g > 0`` (m)
 the agent's part is also scaled by the evidence that the robot is not the model's,
 ``min(1, e_max / g)``, ``e_max`` the largest landing offset of the match's throws so far (0 on
 the first throw; ``info["residual_gate"]``): on a robot that throws where the model says, the
@@ -91,11 +97,15 @@ OFFSET_BOUND = 100.0
 #: The observation's offsets per m.
 OFFSET_SCALE = 100.0
 CONTEXT_NAMES = ("target_x", "target_z", "q_shoulder", "q_elbow", "throw")
-#: What a match's action is added to: nothing (the static baseline's throw), or the classical
-#: update's action.
-BASES = ("static", "newton")
-#: The observation's last entries with ``base="newton"``: the classical update's action.
+#: What a match's action is added to: nothing (the static baseline's throw), the classical
+#: update's action, or the classical update's with the arc hold (``agents/adaptive.py``).
+BASES = ("static", "newton", "arc_hold")
+#: The observation's entries after the history with ``base="newton"``: the base's action.
 BASE_NAMES = ("base_speed", "base_angle", "base_time")
+#: The entry after those with ``base="arc_hold"``: the mean lag of the match's arcs so far.
+ARC_NAMES = ("release_lag_deg",)
+#: The observation's bound on the mean arc lag, deg.
+LAG_BOUND = 45.0
 #: What a throw's reward pays: the residual env's own reward (1 per cm of landing error, 1 for
 #: a hit), or, on the basket, the laws' points with the landing error as shaping.
 REWARDS = ("landing", "points")
@@ -108,6 +118,11 @@ HISTORY_NAMES = (
 )  # fmt: skip
 #: A history entry's landing offset (cm).
 OFFSET_ENTRIES = slice(HISTORY_NAMES.index("offset_x_cm"), HISTORY_NAMES.index("offset_z_cm") + 1)
+
+
+def base_names(base: str) -> tuple[str, ...]:
+    """The entries a match observation has after its history with ``base`` (of :data:`BASES`)."""
+    return {"static": (), "newton": BASE_NAMES, "arc_hold": BASE_NAMES + ARC_NAMES}[base]
 
 
 def observation_names(history: int) -> tuple[str, ...]:
@@ -131,8 +146,9 @@ class ThrowArmMatchEnv(gym.Env):
         perturbations: range overrides, as the envs take them, over every preset drawn.
         max_speed_change, max_angle_change, max_time_change, controller: the release
             residual's (``agents.residual.ReleaseResidualWrapper``).
-        base: ``"static"`` (an action is the correction itself) or ``"newton"`` (a residual
-            over the classical update's correction; module docstring).
+        base: ``"static"`` (an action is the correction itself), ``"newton"`` (a residual
+            over the classical update's correction) or ``"arc_hold"`` (over the classical
+            update's with the arc hold; module docstring).
         reward: ``"landing"`` (the residual env's reward) or ``"points"`` (the basket only:
             the laws' points, module docstring).
         points_shaping: with ``reward="points"``, points per cm of landing error (>= 0).
@@ -236,17 +252,22 @@ class ThrowArmMatchEnv(gym.Env):
         )
         self._match_size = len(self._low)  # the entries before the base's
         self._newton: Any = None
-        if self.base == "newton":
+        if self.base != "static":
             from agents.adaptive import NewtonAdaptivePolicy  # it reads this env's layout
 
             self._newton = NewtonAdaptivePolicy(self, _as_base=True)
-            self.names = self.names + BASE_NAMES
+            self.names = self.names + base_names(self.base)
             self._low = np.append(self._low, [-1.0, -1.0, -1.0])
             self._high = np.append(self._high, [1.0, 1.0, 1.0])
+        if self.base == "arc_hold":
+            self._low = np.append(self._low, -LAG_BOUND)
+            self._high = np.append(self._high, LAG_BOUND)
         self.observation_space = spaces.Box(self._low, self._high, dtype=np.float64)
         self.action_space = self._residual.action_space
         self._context: np.ndarray | None = None
         self._past: list[np.ndarray] = []
+        #: The ``(lag rad, turn rate rad/s)`` of the match's released throws (base="arc_hold").
+        self._arcs: list[tuple[float, float]] = []
         self._throw = 0
         self._perturbation: pert.Perturbation | None = None
         self._preset = names[0]
@@ -293,7 +314,7 @@ class ThrowArmMatchEnv(gym.Env):
         if given is not None:  # as the throw env checked and holds it
             self._perturbation = cast(ThrowArmEnv, self._residual.unwrapped).perturbation
             self._preset = "given"
-        self._context, self._past, self._throw = context, [], 0
+        self.start_match(context)
         info["match_preset"] = self._preset
         return self._observation(), info
 
@@ -307,13 +328,17 @@ class ThrowArmMatchEnv(gym.Env):
         _, reward, _, _, info = self._residual.step(action)
         if base_action is not None:
             info["base_action"] = base_action
-        terminated = self.record_throw(info)
+        terminated = self.record_throw(info, self._residual.base_policy.plan)
         if not terminated:  # the next throw: same robot, a new target
             self._context, _ = self._residual.reset(options={"perturbation": self._perturbation})
         reward = self.throw_reward(float(reward), info, agent_action)
         return self._observation(), reward, terminated, False, info
 
     # --- A match's bookkeeping (also what agents.vector_residual's match vector env uses) ----
+
+    def start_match(self, context: np.ndarray) -> None:
+        """Begin a match's history at its first throw's ``context`` (the robot drawn)."""
+        self._context, self._past, self._arcs, self._throw = context, [], [], 0
 
     def throw_action(self, action: Any) -> tuple[np.ndarray, np.ndarray | None]:
         """The residual env's action for the agent's ``action``, and the base's (None with
@@ -330,9 +355,26 @@ class ThrowArmMatchEnv(gym.Env):
         scale = self.residual_scale * self.gate()
         if self._newton is None:
             return (a if scale == 1.0 else scale * np.clip(a, -1, 1)), None
-        base_action = self._newton(self._match_observation()).astype(np.float64)
+        base_action = self.base_action(self._match_observation())
         residual = scale * np.clip(a, -1.0, 1.0)
         return np.clip(base_action + residual, -1.0, 1.0), base_action
+
+    def base_action(self, match_observation: np.ndarray) -> np.ndarray:
+        """The base's action ``(3,)`` for this throw (``base`` "newton" or "arc_hold"): the
+        classical update's on ``match_observation`` (the observation without the base's
+        entries), with the arc hold's delay added to its time (clipped to 1) for "arc_hold"."""
+        action = self._newton(match_observation).astype(np.float64)
+        if self.base == "arc_hold":
+            delay = self.arc_hold_delay()
+            action[2] = min(1.0, action[2] + delay / max(self._residual.max_time_change, 1e-12))
+        return action
+
+    def arc_hold_delay(self) -> float:
+        """The arc hold's release delay for this throw, s (:func:`agents.adaptive.arc_hold_delay`
+        on the match's arcs so far)."""
+        from agents.adaptive import arc_hold_delay
+
+        return arc_hold_delay(self._arcs)
 
     def gate(self) -> float:
         """What the agent's part of this throw's action is scaled by: ``min(1, e_max /
@@ -365,13 +407,29 @@ class ThrowArmMatchEnv(gym.Env):
         perturbation = pert.Perturbation.sample(self._ranges[preset], rng)
         return preset, perturbation, int(rng.integers(2**31 - 1))
 
-    def record_throw(self, info: dict[str, Any]) -> bool:
+    def record_throw(self, info: dict[str, Any], plan: Any) -> bool:
         """Enter the throw just made (its final ``info``, to which ``throw`` and
-        ``match_preset`` are added) into the match's history; whether the match is over."""
+        ``match_preset`` are added, and the :class:`baselines.planning.ThrowPlan` it was
+        thrown by) into the match's history; whether the match is over. With
+        ``base="arc_hold"`` ``info`` also gets ``release_hold`` (the throw's arc-hold delay, s)
+        and, once released, ``release_lag`` (its arc's lag, rad: ``agents/adaptive.py``)."""
         context = self._context
         assert context is not None
         if self.residual_gate > 0.0:
             info["residual_gate"] = self.gate()  # the throw's (before it enters the history)
+        if self.base == "arc_hold":
+            info["release_hold"] = self.arc_hold_delay()  # the throw's (before its own arc)
+            if "hand_velocity_at_release" in info:
+                from agents.adaptive import release_arc
+
+                arc = release_arc(
+                    plan,
+                    info["hand_velocity_at_release"],
+                    self._newton.planner.params,
+                    self._newton.control_dt,
+                )
+                self._arcs.append(arc)
+                info["release_lag"] = arc[0]
         correction = info["correction"]
         applied = (
             (correction.speed_scale - 1.0) / max(self._residual.max_speed_change, 1e-12),
@@ -414,7 +472,12 @@ class ThrowArmMatchEnv(gym.Env):
         obs = self._match_observation()
         if self._newton is None:
             return obs
-        return np.concatenate([obs, self._newton(obs).astype(np.float64)])
+        parts = [obs, self.base_action(obs)]
+        if self.base == "arc_hold":
+            lags = [lag for lag, _ in self._arcs]
+            lag = math.degrees(float(np.mean(lags))) if lags else 0.0
+            parts.append(np.array([np.clip(lag, -LAG_BOUND, LAG_BOUND)]))
+        return np.concatenate(parts)
 
     def close(self) -> None:
         self._residual.close()

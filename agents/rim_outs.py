@@ -31,12 +31,11 @@ the grip opened whole control steps later), and the release angle (deg above the
 median) the ball leaves the hand at. A release later on the same swing leaves with the hand's
 velocity turned further up: it steepens the arc without asking the arm for anything.
 
-And what seeing the arc is worth (a prototype, :class:`ArcHold`): the classical update with
-one rule added, fed the direction of the hand's velocity at each release (a real arm's
-encoders give it; here it is the simulator's) and the plan. A release that comes out flatter
-than the model predicts for it delays the next one by as much as the model says turns the hand
-that far up. The match's history does not hold the release angle; this diagnosis reads it from
-the throw's ``info``.
+And what seeing the arc is worth: the classical update with the arc hold (the match env's
+``base="arc_hold"``, ``agents/adaptive.py``), fed the direction of the hand's velocity at each
+release (a real arm's encoders give it; here it is the simulator's) and the plan. A release
+that comes out flatter than the model predicts for it delays the next one by as much as the
+model says turns the hand that far up.
 """
 
 from __future__ import annotations
@@ -49,12 +48,9 @@ from typing import Any
 
 import numpy as np
 
+from agents.adaptive import hand_angle
 from agents.conditions import MATCH_CONDITIONS
-from agents.match import CONTEXT_NAMES
 from agents.reporting import Provenance, markdown_table, write_report
-from baselines.arm_params import ArmParams
-from baselines.kinematics import jacobian
-from baselines.planning import ThrowPlan
 from throw_env import validation
 from throw_env.basket import OUTCOMES
 from throw_env.errors import settings_check
@@ -112,97 +108,28 @@ def apex_above_rim(info: dict[str, Any]) -> float:
     return 1e3 * float(np.max(np.asarray(info["flight"].points)[:, 1]) - info["hoop"][1])
 
 
-def hand_angle(velocity: Any) -> float:
-    """The direction of an ``(x, z)`` velocity, rad above the horizontal."""
-    return math.atan2(float(velocity[1]), float(velocity[0]))
-
-
-def applied_shift(plan: ThrowPlan) -> float:
-    """The release-time shift a plan was thrown with, s: its release time less its swing's
-    release knot (whole control steps: the planner rounds a correction's ``time_offset``)."""
-    return plan.release_time - plan.trajectory.knots[-2].t
-
-
-def turn_rate(plan: ThrowPlan, params: ArmParams, dt: float) -> float:
-    """How fast the planned hand velocity turns up after the planned release, rad/s: the change
-    of its direction ``atan2(v_z, v_x)`` (``v = J(q) qd``, m/s) from the swing's release knot
-    to one control step ``dt`` (s) later, over ``dt`` (a delayed release comes in whole control
-    steps). One-sided: the rate a later release meets."""
-    t = plan.trajectory.knots[-2].t
-    angles = []
-    for when in (t, t + dt):
-        q, qd, _ = plan.trajectory.evaluate(when)
-        angles.append(hand_angle(jacobian(params, np.asarray(q)) @ np.asarray(qd)))
-    return (angles[1] - angles[0]) / dt
-
-
-class ArcHold:
-    """The classical update with an arc hold, for one ``ThrowArmMatch-v0`` (a prototype).
-
-    After throw ``k`` the robot knows the direction its hand's velocity left in, ``theta_k``
-    (rad above the horizontal; a real arm's joint encoders and kinematics give it, here it is
-    the simulator's hand velocity at the release instant, no encoder model), and the plan
-    predicts ``theta_plan_k + w_k s_k`` for it (``s_k`` the release shift as applied,
-    :func:`applied_shift`, s; ``w_k`` :func:`turn_rate`, rad/s). Their difference is the arm's
-    lag, ``lag_k`` (rad; negative: a flatter release than the model's). Each later throw gets
-    the classical update's action with its release delayed ``-mean(lag) / mean(w)`` s more when
-    the mean lag is negative (a steeper release than planned is left alone: those score,
-    ``basket-rim-outs.md``), the time action clipped to the match's range (``clipped`` counts
-    the throws where that cut the delay).
-    """
-
-    def __init__(self, env: Any):
-        from agents.adaptive import NewtonAdaptivePolicy
-
-        self.match: Any = env.unwrapped
-        self.newton = NewtonAdaptivePolicy(env)
-        self.lags: list[float] = []
-        self.rates: list[float] = []
-        self.clipped = 0
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        if obs[CONTEXT_NAMES.index("throw")] == 0:  # a new match: a new robot
-            self.lags, self.rates = [], []
-        action = np.asarray(self.newton(obs), dtype=float).copy()
-        lag = float(np.mean(self.lags)) if self.lags else 0.0
-        rate = float(np.mean(self.rates)) if self.rates else 0.0
-        if lag < 0.0 and rate > 0.0:  # a hand that does not turn up cannot be helped by waiting
-            action[2] += -lag / rate / self.match.residual.max_time_change
-            self.clipped += action[2] > 1.0
-        return np.clip(action, -1.0, 1.0).astype(np.float32)
-
-    def observe(self, info: dict[str, Any]) -> None:
-        """Take a throw's final ``info`` (and the plan it was thrown by)."""
-        policy = self.match.residual.base_policy
-        plan = policy.plan
-        rate = turn_rate(plan, policy.planner.params, policy.dt)
-        theta = hand_angle(info["hand_velocity_at_release"])
-        self.lags.append(theta - (plan.release_angle + rate * applied_shift(plan)))
-        self.rates.append(rate)
-
-
 def play_arc_hold(
     condition: str, matches: int, first_seed: int
 ) -> tuple[list[dict[str, Any]], int]:
-    """Every throw's final ``info`` of ``matches`` basket matches of :class:`ArcHold` in
-    ``condition`` (seeded as :func:`play`), and the throws whose delay the time action's range
-    cut (:attr:`ArcHold.clipped`)."""
-    held: list[ArcHold] = []
-
-    def policy(env: Any) -> tuple[Any, Any]:
-        held.append(ArcHold(env))
-        return held[0], held[0].observe
-
-    throws = _play_matches(condition, matches, first_seed, policy)
-    return throws, held[0].clipped
+    """Every throw's final ``info`` of ``matches`` basket matches of the classical update with
+    the arc hold (the match env's ``base="arc_hold"`` and a zero action) in ``condition``
+    (seeded as :func:`play`), and the throws whose hold the time action's range cut (their
+    base time action at its bound of 1 with a hold asked)."""
+    zero = np.zeros(3, np.float32)
+    throws = _play_matches(
+        condition, matches, first_seed, lambda env: ((lambda obs: zero), None), base="arc_hold"
+    )
+    clipped = sum(t["release_hold"] > 0.0 and t["base_action"][2] >= 1.0 for t in throws)
+    return throws, int(clipped)
 
 
 def _play_matches(
-    condition: str, matches: int, first_seed: int, policy: Any
+    condition: str, matches: int, first_seed: int, policy: Any, base: str = "static"
 ) -> list[dict[str, Any]]:
-    """Every throw's final ``info`` of ``matches`` basket matches in ``condition``, match ``k``
-    seeded ``first_seed + k``, played by ``policy(env)``'s ``(act, observe)``: ``act(obs)`` is
-    the action, ``observe(info)`` (or None) is told each throw's final ``info``.
+    """Every throw's final ``info`` of ``matches`` basket matches in ``condition`` (the match
+    env's ``base``), match ``k`` seeded ``first_seed + k``, played by ``policy(env)``'s ``(act,
+    observe)``: ``act(obs)`` is the action, ``observe(info)`` (or None) is told each throw's
+    final ``info``.
 
     Raises:
         ConfigError: for a ``condition`` not in :data:`agents.conditions.MATCH_CONDITIONS`.
@@ -214,7 +141,7 @@ def _play_matches(
 
     with settings_check():
         validation.choice("condition", condition, list(MATCH_CONDITIONS))
-    env = gym.make("ThrowArmMatch-v0", **match_env_kwargs(condition, "basket"))
+    env = gym.make("ThrowArmMatch-v0", **match_env_kwargs(condition, "basket"), base=base)
     act, observe = policy(env)
     throws: list[dict[str, Any]] = []
 
@@ -343,7 +270,7 @@ def delayed_row(
 def arc_hold_row(
     condition: str, newton: Sequence[dict[str, Any]], arc: tuple[list[dict[str, Any]], int]
 ) -> list[str]:
-    """The report's row of ``condition`` for :class:`ArcHold` against the classical update it
+    """The report's row of ``condition`` for the arc hold (:func:`play_arc_hold`) against the classical update it
     adds to (the throws of the same matches): the share scored on throws 2-5 and on every
     throw, the median release angle of throws 2-5 (deg above the horizontal), and the throws
     whose delay was clipped."""
@@ -465,7 +392,7 @@ def rim_out_report(
             "",
             "## What seeing the arc is worth: the classical update with an arc hold",
             "",
-            "A prototype (`agents.rim_outs.ArcHold`): the classical update, and after each "
+            'The match env\'s `base="arc_hold"` (`agents/adaptive.py`): the classical update, and after each '
             "throw the direction of the hand's velocity at the release (a real arm's encoders "
             "give it; here it is the simulator's) against the one the plan predicted; a "
             "flatter release delays the next throws' release by the control steps the plan "

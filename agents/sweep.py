@@ -118,7 +118,8 @@ class Method:
     """One row of the report: a policy kind, and for a trained one its env and algorithm.
 
     ``kind``: ``"static"`` (the analytic baseline, zero correction), ``"newton"``
-    (:class:`agents.adaptive.NewtonAdaptivePolicy`), ``"match"`` (an SB3 model acting in the
+    (:class:`agents.adaptive.NewtonAdaptivePolicy`), ``"arc_hold"`` (the classical update with
+    the arc hold: a zero action in the match env with ``base="arc_hold"``), ``"match"`` (an SB3 model acting in the
     match env), ``"release"`` (a static per-throw residual, fed the match's context) or
     ``"torque"`` (a static per-step residual, in its own env with the match's robot)."""
 
@@ -233,6 +234,19 @@ METHODS: dict[str, Method] = {
         _GATED_BASKET,
         label="learned residual over the classical update, gated, points alone (SAC)",
         env_kwargs=f"task=basket,reward=points,points_shaping=0,{_GATED}",
+    ),
+    # The classical update with the arc hold (agents/adaptive.py): it reads each release's
+    # direction, which the match's history of landings lacks; and the gated residual over it,
+    # rewarded by the points alone (the form the published sweep found scores as much or more).
+    "arc_hold_adaptive_basket": Method(
+        "classical adaptive with the arc hold", "arc_hold", task="basket", base="arc_hold"
+    ),
+    "learned_arc_hold_residual_gated_basket": dataclasses.replace(
+        _GATED_BASKET,
+        label="learned residual over the arc hold, gated, points alone (SAC)",
+        env_kwargs="task=basket,reward=points,points_shaping=0,"
+        + _GATED.replace("base=newton", "base=arc_hold"),
+        base="arc_hold",
     ),
 }
 
@@ -579,9 +593,9 @@ def match_method_of(env_kwargs: dict[str, Any], algo: str) -> str:
 def match_history(model: Any, base: str) -> int:
     """The past throws a match policy's observation holds (the match env it trained in): read
     from its observation's length, so that matches of any length play with its layout."""
-    from agents.match import BASE_NAMES, CONTEXT_NAMES, HISTORY_NAMES
+    from agents.match import CONTEXT_NAMES, HISTORY_NAMES, base_names
 
-    extra = len(BASE_NAMES) if base == "newton" else 0
+    extra = len(base_names(base))
     size = int(model.observation_space.shape[0]) - len(CONTEXT_NAMES) - extra
     if size < 0 or size % len(HISTORY_NAMES):
         raise ConfigError(
@@ -604,7 +618,7 @@ def _player(method: Method, model: Any, env: Any, residual_env: Any) -> Callable
     act: Callable[[Any], Any]
     # A recurrent policy's memory: its state, and whether the next call starts a match.
     memory: dict[str, Any] = {"state": None, "start": True}
-    if method.kind == "static":
+    if method.kind in ("static", "arc_hold"):  # (the arc hold is the match env's base)
         act = lambda obs: np.zeros(3, dtype=np.float32)  # noqa: E731
     elif method.kind == "newton":
         from agents.adaptive import NewtonAdaptivePolicy

@@ -255,7 +255,7 @@ class MatchVectorEnv(VectorEnv):
         self.num_envs = self.inner.num_envs
         self.matches = [copy.copy(prototype) for _ in range(self.num_envs)]
         for match in self.matches:
-            match._past, match._np_random = [], None
+            match._past, match._arcs, match._np_random = [], [], None
         self.max_episode_steps = max_episode_steps
         self.single_observation_space = prototype.observation_space
         self.single_action_space = prototype.action_space
@@ -306,7 +306,7 @@ class MatchVectorEnv(VectorEnv):
             rewards[i] = self.matches[i].throw_reward(total, info, a[i])
             if base_actions[i] is not None:
                 info["base_action"] = base_actions[i]
-            terminated[i] = self.matches[i].record_throw(info)
+            terminated[i] = self.matches[i].record_throw(info, self.inner.policy.episode(i).plan)
             infos = self._add_info(infos, info, i)
         self._steps[arms] += 1
         truncated = np.zeros(n, dtype=bool)
@@ -360,7 +360,7 @@ class MatchVectorEnv(VectorEnv):
             match = self.matches[i]
             if givens[i] is not None:  # as the throw env checked and holds it
                 match._perturbation, match._preset = self.inner.envs[i].perturbation, "given"
-            match._context, match._past, match._throw = contexts[i], [], 0
+            match.start_match(contexts[i])
             presets[i] = match._preset
             self._steps[i] = 0
             self._needs_reset[i] = False

@@ -31,6 +31,7 @@ from agents.sweep import (
     SweepConfig,
     _player,
     evaluate_run,
+    match_env_kwargs,
     missing_conditions,
     plan_runs,
     probe_address,
@@ -235,6 +236,41 @@ def test_a_zero_residual_over_the_newton_base_throws_as_newton(task):
     assert info["correction"].speed_scale == pytest.approx(1.0 + 0.5 * max_speed_change)
     with pytest.raises(ConfigError, match="base is 'newton'"):
         NewtonAdaptivePolicy(over)
+
+
+def test_the_arc_hold_base_delays_a_damped_arms_release_by_its_measured_lag():
+    """base="arc_hold": the first throw is the classical update's (nothing seen yet); its arc
+    comes out flatter than the plan's on a damped arm, which the observation's last entry
+    says (deg), and the next throw's base time action is the classical update's plus the hold's
+    delay, which that throw's info reports."""
+    kwargs = {**match_env_kwargs("held-out: joint damping 0.15 alone", "basket"), "throws": 3}
+    newton = gym.make("ThrowArmMatch-v0", **kwargs, base="newton")
+    held = gym.make("ThrowArmMatch-v0", **kwargs, base="arc_hold")
+    size = len(newton.unwrapped.names)  # type: ignore[attr-defined]
+    assert held.observation_space.shape == (size + 1,)
+    assert held.unwrapped.names[-1] == "release_lag_deg"  # type: ignore[attr-defined]
+    obs_n, _ = newton.reset(seed=11)
+    obs_h, _ = held.reset(seed=11)
+    np.testing.assert_array_equal(obs_h, [*obs_n, 0.0])
+    _, _, _, _, info_n = newton.step(np.zeros(3))
+    obs_h, _, _, _, info_h = held.step(np.zeros(3))
+    assert info_h["release_hold"] == 0.0
+    np.testing.assert_array_equal(info_h["landing_point"], info_n["landing_point"])
+    lag = info_h["release_lag"]
+    assert -0.2 < lag < -0.01, lag  # rad: the damped arm lets go a few degrees flatter
+    assert obs_h[-1] == pytest.approx(np.degrees(lag))
+    match = held.unwrapped
+    delay = match.arc_hold_delay()  # type: ignore[attr-defined]
+    assert 0.0 < delay < match.residual.max_time_change  # type: ignore[attr-defined]
+    classical = NewtonAdaptivePolicy(held, _as_base=True)(obs_h[:-4])
+    full = match.residual.max_time_change  # type: ignore[attr-defined]
+    assert obs_h[-2] == pytest.approx(min(1.0, classical[2] + delay / full))
+    np.testing.assert_array_equal(obs_h[-4:-2], classical[:2])
+    _, _, _, _, info = held.step(np.zeros(3))
+    assert info["release_hold"] == delay
+    assert info["correction"].time_offset == pytest.approx(obs_h[-2] * full)
+    for env in (newton, held):
+        env.close()
 
 
 def test_bad_match_arguments_are_refused():

@@ -8,16 +8,8 @@ import numpy as np
 import pytest
 from conftest import run_script
 
-from agents.rim_outs import (
-    apex_above_rim,
-    applied_shift,
-    first_rim_touch,
-    hand_angle,
-    play,
-    play_arc_hold,
-    release_angle,
-    turn_rate,
-)
+from agents.adaptive import applied_shift, hand_angle, turn_rate
+from agents.rim_outs import apex_above_rim, first_rim_touch, play, play_arc_hold, release_angle
 from agents.sweep import match_env_kwargs
 from throw_env.errors import ConfigError
 from throw_env.throw_arm_basket_v0 import ThrowArmBasketEnv

@@ -101,6 +101,16 @@ def test_the_sb3_adapter_steps_as_dummy_vec_env() -> None:
             "reward": "points",
             "correction_cost": 0.1,
         },
+        # a damped arm, whose arcs lag the plan's: the arc hold's delays come from each arm's
+        # own plans
+        {
+            "task": "basket",
+            "throws": 3,
+            "preset": "nominal",
+            "perturbations": {"damping": (0.15, 0.15)},
+            "base": "arc_hold",
+            "residual_gate": 0.001,
+        },
     ],
 )
 def test_each_match_is_the_single_match_env_with_its_seed(settings: dict[str, Any]) -> None:
@@ -133,7 +143,8 @@ def test_each_match_is_the_single_match_env_with_its_seed(settings: dict[str, An
                     infos["landing_point"][i], info["landing_point"], atol=1e-9
                 )
                 assert infos["throw"][i] == info["throw"]
-                if "residual_gate" in info:
-                    assert infos["residual_gate"][i] == info["residual_gate"]
+                for key in ("residual_gate", "release_hold", "release_lag"):
+                    if key in info:
+                        assert infos[key][i] == pytest.approx(info[key], abs=1e-12), key
             np.testing.assert_allclose(obs, obs_v[i], atol=1e-6)  # offsets in cm: 1e-9 m
             ended = bool(terminated[i] or truncated[i])
