@@ -138,7 +138,8 @@ def basket_comparison(episodes: int, workers: int, models: list[Path]) -> list[l
 
 
 def match_comparison(matches: int, models: list[Path]) -> list[list[str]]:
-    """The static baseline, the classical adaptive policy and each match model (SB3 zips
+    """The static baseline, the classical adaptive policy (on the basket also with the arc
+    hold) and each match model (SB3 zips
     trained on ThrowArmMatch-v0, each played as its record's task and base say) in
     ``matches`` realistic matches of its task: table rows of the task, the median error of
     the first throw and of the later ones (mm), and the share of the later throws scored
@@ -155,6 +156,10 @@ def match_comparison(matches: int, models: list[Path]) -> list[list[str]]:
             ("static baseline", f"static_baseline{suffix}", None),
             ("classical adaptive (Newton)", f"newton_adaptive{suffix}", None),
         ]
+        if task == "basket":  # the classical update that also reads the release's direction
+            entries.append(
+                ("classical adaptive with the arc hold", "arc_hold_adaptive_basket", None)
+            )
         for model in models:
             record = model_record(model)
             method = match_method_of(record.get("env_kwargs") or {}, record.get("algo", "sac"))

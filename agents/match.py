@@ -411,7 +411,8 @@ class ThrowArmMatchEnv(gym.Env):
         """Enter the throw just made (its final ``info``, to which ``throw`` and
         ``match_preset`` are added, and the :class:`baselines.planning.ThrowPlan` it was
         thrown by) into the match's history; whether the match is over. With
-        ``base="arc_hold"`` ``info`` also gets ``release_hold`` (the throw's arc-hold delay, s)
+        ``base="arc_hold"`` ``info`` also gets ``release_hold`` (the delay the arc hold asked
+        for this throw, s, before the time action's bound of 1)
         and, once released, ``release_lag`` (its arc's lag, rad: ``agents/adaptive.py``)."""
         context = self._context
         assert context is not None

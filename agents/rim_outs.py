@@ -400,9 +400,10 @@ def rim_out_report(
             "throws 2-5 (every throw in brackets: the first throw is the classical update's, "
             "which knows nothing yet), the median release angle of throws 2-5, deg, and the "
             "throws whose delay the time action's range cut (+-16 ms, the classical update's "
-            "own shift included). The match's observation does not hold the release angle, "
-            "so no policy of the sweep can do this; the rule's one setting (correct flatter "
-            "arcs only) was read off the table above, on these matches.",
+            "own shift included). The static and classical bases' observations do not hold "
+            'the release angle; `base="arc_hold"` adds its mean lag. The rule\'s one '
+            "setting (correct flatter arcs only) was read off the table above, on these "
+            "matches.",
             "",
             markdown_table(
                 [

@@ -49,6 +49,8 @@ def test_demo_runs_and_its_recording_verifies(tmp_path):
     assert "| classical adaptive (Newton) |" in out.stdout
     assert "| throw | ThrowArmMatch-v0__sac__newton.zip |" in out.stdout
     assert "| basket | ThrowArmMatch-v0__sac__basket-newton.zip |" in out.stdout
+    assert "| basket | classical adaptive with the arc hold |" in out.stdout
+    assert "| basket | ThrowArmMatch-v0__sac__basket-arc_hold.zip |" in out.stdout
     for path in (rrd, basket_rrd):
         verify = rrd_verifies(path)
         assert verify.returncode == 0, verify.stderr
@@ -98,12 +100,13 @@ def _read_recording(path):
         "adaptive",
         "baseline",
         "ThrowArmMatch-v0__sac__newton",
-        "ThrowArmMatch-v0__sac__basket-newton",
+        "ThrowArmMatch-v0__sac__basket-arc_hold",
     ],
 )
 def test_record_a_match(policy, tmp_path):
-    """A match (classical adaptive, static baseline, or a shipped match model: the residuals
-    over the classical update, point and basket) is one recording with its throws in order,
+    """A match (classical adaptive, static baseline, or a shipped match model: the residual
+    over the classical update on the point task, and the one over the arc hold on the basket)
+    is one recording with its throws in order,
     each described, that verifies and reads back."""
     rrd = tmp_path / "match.rrd"
     model = policy.startswith("ThrowArmMatch")
