@@ -412,8 +412,8 @@ class ThrowArmMatchEnv(gym.Env):
         ``match_preset`` are added, and the :class:`baselines.planning.ThrowPlan` it was
         thrown by) into the match's history; whether the match is over. With
         ``base="arc_hold"`` ``info`` also gets ``release_hold`` (the delay the arc hold asked
-        for this throw, s, before the time action's bound of 1)
-        and, once released, ``release_lag`` (its arc's lag, rad: ``agents/adaptive.py``)."""
+        for this throw, s, before the time action's bound of 1) and, once released,
+        ``release_lag`` (its arc's lag, rad: ``agents/adaptive.py``)."""
         context = self._context
         assert context is not None
         if self.residual_gate > 0.0:
