@@ -524,10 +524,12 @@ def test_a_match_models_record_names_the_method_it_plays_as():
     assert match_method_of(basket, "sac") == "learned_newton_residual_basket"
     gated = {**basket, "residual_gate": NEWTON_RESIDUAL_GATE}
     assert match_method_of(gated, "sac") == "learned_newton_residual_gated_basket"
+    held = {**gated, "base": "arc_hold"}
+    assert match_method_of(held, "sac") == "learned_arc_hold_residual_gated_basket"
     with pytest.raises(ConfigError, match=r"residual_scale=1.0, .*: no learned match method"):
         match_method_of({"task": "basket", "base": "newton"}, "sac")  # not the method's scale
     with pytest.raises(
-        ConfigError, match=r"task='basket', base='nope'.*bases \['newton', 'static'\]"
+        ConfigError, match=r"task='basket', base='nope'.*bases \['arc_hold', 'newton', 'static'\]"
     ):
         match_method_of({"task": "basket", "base": "nope"}, "sac")
 
