@@ -116,9 +116,7 @@ def play_arc_hold(
     (seeded as :func:`play`), and the throws whose hold the time action's range cut (their
     base time action at its bound of 1 with a hold asked)."""
     zero = np.zeros(3, np.float32)
-    throws = _play_matches(
-        condition, matches, first_seed, lambda env: ((lambda obs: zero), None), base="arc_hold"
-    )
+    throws = _play_matches(condition, matches, first_seed, lambda env: lambda obs: zero, "arc_hold")
     clipped = sum(t["release_hold"] > 0.0 and t["base_action"][2] >= 1.0 for t in throws)
     return throws, int(clipped)
 
@@ -127,9 +125,8 @@ def _play_matches(
     condition: str, matches: int, first_seed: int, policy: Any, base: str = "static"
 ) -> list[dict[str, Any]]:
     """Every throw's final ``info`` of ``matches`` basket matches in ``condition`` (the match
-    env's ``base``), match ``k`` seeded ``first_seed + k``, played by ``policy(env)``'s ``(act,
-    observe)``: ``act(obs)`` is the action, ``observe(info)`` (or None) is told each throw's
-    final ``info``.
+    env's ``base``), match ``k`` seeded ``first_seed + k``, played by ``policy(env)``, the
+    action for an observation.
 
     Raises:
         ConfigError: for a ``condition`` not in :data:`agents.conditions.MATCH_CONDITIONS`.
@@ -142,18 +139,12 @@ def _play_matches(
     with settings_check():
         validation.choice("condition", condition, list(MATCH_CONDITIONS))
     env = gym.make("ThrowArmMatch-v0", **match_env_kwargs(condition, "basket"), base=base)
-    act, observe = policy(env)
+    act = policy(env)
     throws: list[dict[str, Any]] = []
-
-    def note(info: dict[str, Any]) -> None:
-        throws.append(info)
-        if observe is not None:
-            observe(info)
-
     try:
         for k in range(matches):
             obs, _ = env.reset(seed=first_seed + k)
-            play_episode(env, act, obs, on_step=note)
+            play_episode(env, act, obs, on_step=throws.append)
     finally:
         env.close()
     return throws
@@ -187,7 +178,7 @@ def play(
     with settings_check():
         validation.choice("method", method, METHODS)
 
-    def policy(env: Any) -> tuple[Any, None]:
+    def policy(env: Any) -> Any:
         base: Any = (
             NewtonAdaptivePolicy(env)
             if method == "newton"
@@ -197,7 +188,7 @@ def play(
         tilt = np.array(
             [0.0, angle_change / residual.max_angle_change, time_change / residual.max_time_change]
         )
-        return (lambda obs: np.clip(base(obs) + tilt, -1.0, 1.0)), None
+        return lambda obs: np.clip(base(obs) + tilt, -1.0, 1.0)
 
     return _play_matches(condition, matches, first_seed, policy)
 
@@ -270,10 +261,10 @@ def delayed_row(
 def arc_hold_row(
     condition: str, newton: Sequence[dict[str, Any]], arc: tuple[list[dict[str, Any]], int]
 ) -> list[str]:
-    """The report's row of ``condition`` for the arc hold (:func:`play_arc_hold`) against the classical update it
-    adds to (the throws of the same matches): the share scored on throws 2-5 and on every
-    throw, the median release angle of throws 2-5 (deg above the horizontal), and the throws
-    whose delay was clipped."""
+    """The report's row of ``condition`` for the arc hold (:func:`play_arc_hold`) against the
+    classical update it adds to (the throws of the same matches): the share scored on throws
+    2-5 and on every throw, the median release angle of throws 2-5 (deg above the horizontal),
+    and the throws whose delay was clipped."""
     held, clipped = arc
     both = [(throws, [t for t in throws if t["throw"] > 0]) for throws in (newton, held)]
     scored = [
@@ -392,9 +383,10 @@ def rim_out_report(
             "",
             "## What seeing the arc is worth: the classical update with an arc hold",
             "",
-            'The match env\'s `base="arc_hold"` (`agents/adaptive.py`): the classical update, and after each '
-            "throw the direction of the hand's velocity at the release (a real arm's encoders "
-            "give it; here it is the simulator's) against the one the plan predicted; a "
+            'The match env\'s `base="arc_hold"` (`agents/adaptive.py`): the classical update, '
+            "and after each throw the direction of the hand's velocity at the release (a real "
+            "arm's encoders give it; here it is the simulator's) against the one the plan "
+            "predicted; a "
             "flatter release delays the next throws' release by the control steps the plan "
             "says turn the hand that far up. The same matches as above. Share scored on "
             "throws 2-5 (every throw in brackets: the first throw is the classical update's, "

@@ -119,8 +119,8 @@ class Method:
 
     ``kind``: ``"static"`` (the analytic baseline, zero correction), ``"newton"``
     (:class:`agents.adaptive.NewtonAdaptivePolicy`), ``"arc_hold"`` (the classical update with
-    the arc hold: a zero action in the match env with ``base="arc_hold"``), ``"match"`` (an SB3 model acting in the
-    match env), ``"release"`` (a static per-throw residual, fed the match's context) or
+    the arc hold: a zero action in the match env with ``base="arc_hold"``), ``"match"`` (an
+    SB3 model acting in the match env), ``"release"`` (a static per-throw residual, fed the match's context) or
     ``"torque"`` (a static per-step residual, in its own env with the match's robot)."""
 
     label: str
