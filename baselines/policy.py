@@ -9,6 +9,7 @@ through Stable-Baselines3's ``predict`` so that evaluation code treats it like a
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 from collections.abc import Mapping, Sequence
 from typing import Any, Literal
@@ -89,9 +90,61 @@ class EpisodeState:
     servo_handover_steps: int = 0
     last_torque: tuple[float, float] = (0.0, 0.0)
     last_reference: Reference | None = None
-    #: The plan's reference at the observation times the env will produce (an exact cache:
-    #: keyed by the time itself, filled in one vectorised evaluation when the episode starts).
-    references: dict[float, Reference] = dataclasses.field(default_factory=dict)
+    #: The observation times the env will produce, control step after control step (s,
+    #: ``(K,)``), and the plan's reference at each, ``(K, 3, 2)``: ``q_d``, ``qd_d`` and
+    #: ``qdd_d`` per joint (rad, rad/s, rad/s^2; ``qdd_d`` read ``feedforward_lead`` of a step
+    #: ahead), filled in one vectorised evaluation when the episode starts.
+    reference_times: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    reference_table: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 3, 2)))
+
+    @functools.cached_property
+    def references(self) -> dict[float, Reference]:
+        """The table as an exact cache, ``time -> (q_d, qd_d, qdd_d)`` in Python floats, keyed
+        by the time itself (the one-env path's lookup; made at its first use)."""
+        table = self.reference_table
+        rows = zip(table[:, 0].tolist(), table[:, 1].tolist(), table[:, 2].tolist(), strict=True)
+        return dict(zip(self.reference_times.tolist(), rows, strict=True))
+
+
+class _EpisodeTables:
+    """What the batched path reads of each env's episode, as arrays indexed by env: the plan's
+    target ``(n, 2)`` (m), its release time ``(n,)`` (s), and its reference times and table
+    (:attr:`EpisodeState.reference_times`, ``reference_table``) padded to the longest (times
+    past an episode's own are NaN, which no observation's time equals)."""
+
+    def __init__(self) -> None:
+        self.target = np.zeros((0, 2))
+        self.release_time = np.zeros(0)
+        self.times = np.zeros((0, 1))
+        self.table = np.zeros((0, 1, 3, 2))
+
+    def set(self, k: int, episode: EpisodeState) -> None:
+        """Env ``k``'s new episode (growing the arrays to hold it)."""
+        n, steps = len(self.target), self.times.shape[1]
+        new_n, new_steps = max(n, k + 1), max(steps, len(episode.reference_times))
+        if (new_n, new_steps) != (n, steps):
+            self.target = np.pad(self.target, ((0, new_n - n), (0, 0)))
+            self.release_time = np.pad(self.release_time, (0, new_n - n))
+            self.times = np.pad(
+                self.times, ((0, new_n - n), (0, new_steps - steps)), constant_values=np.nan
+            )
+            self.table = np.pad(
+                self.table, ((0, new_n - n), (0, new_steps - steps), (0, 0), (0, 0))
+            )
+        self.target[k] = episode.plan.target
+        self.release_time[k] = episode.plan.release_time
+        own = len(episode.reference_times)
+        self.times[k, :own], self.times[k, own:] = episode.reference_times, np.nan
+        self.table[k, :own] = episode.reference_table
+
+    def references(
+        self, rows: Sequence[int], steps: np.ndarray, times: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The references ``(n, 3, 2)`` of envs ``rows`` at their step ``steps`` (``(n,)``),
+        and whether each is the table's: its time there is the observation's ``times``
+        (``(n,)``, s) to the bit (elsewhere the row is to be evaluated)."""
+        at = np.minimum(steps, self.times.shape[1] - 1)
+        return self.table[rows, at], self.times[rows, at] == times
 
 
 class AnalyticThrowPolicy:
@@ -196,6 +249,7 @@ class AnalyticThrowPolicy:
             "feedforward_lead", feedforward_lead, 0.0, 1.0
         )
         self._episodes: list[EpisodeState | None] = [None] * n_envs
+        self._batch = _EpisodeTables()
 
     def _check_every_target(self, base: Any, home_q: np.ndarray) -> None:
         """With no throwable-region map for this planner: plan to a grid over the env's target
@@ -351,15 +405,18 @@ class AnalyticThrowPolicy:
         """Plan a new episode from its first observation, with an optional release correction
         (what the per-throw residual agent decides)."""
         plan = self.planner.plan(obs[_TARGET], obs[_Q], correction=correction)
-        episode = EpisodeState(plan=plan, references=self._references(plan))
+        times, table = self._references(plan)
+        episode = EpisodeState(plan=plan, reference_times=times, reference_table=table)
         self._episodes[k] = episode
+        self._batch.set(k, episode)
         return episode
 
-    def _references(self, plan: ThrowPlan) -> dict[float, Reference]:
-        """``time -> (q_d, qd_d, qdd_d)`` for the times the env's clock will show, control step
-        after control step: the same additions of the physics timestep that MuJoCo makes, so
-        each key is the observation's time to the bit. The values are what :meth:`_act` would
-        evaluate (``qdd_d`` read ``feedforward_lead`` of a step ahead), computed at once."""
+    def _references(self, plan: ThrowPlan) -> tuple[np.ndarray, np.ndarray]:
+        """The times the env's clock will show, control step after control step (s, ``(K,)``):
+        the same additions of the physics timestep that MuJoCo makes, so each is the
+        observation's time to the bit; and the plan's reference at each, ``(K, 3, 2)``: what
+        :meth:`_act` would evaluate (``qdd_d`` read ``feedforward_lead`` of a step ahead),
+        computed at once."""
         t, times = 0.0, []
         for _ in range(int(plan.trajectory.end_time / self.dt) + 2):
             times.append(t)
@@ -369,9 +426,7 @@ class AnalyticThrowPolicy:
         q, qd, _ = traj.sample(np.array(times))
         lead = self.feedforward_lead * self.dt
         _, _, qdd = traj.sample(np.array([t + lead for t in times]))
-        return dict(
-            zip(times, zip(q.tolist(), qd.tolist(), qdd.tolist(), strict=True), strict=True)
-        )
+        return np.array(times), np.stack([q, qd, qdd], axis=1)
 
     def _episode_for(self, k: int, obs: np.ndarray, start: bool) -> EpisodeState:
         """The episode of env ``k``: a new plan at an episode's first observation (time 0, or
@@ -402,13 +457,25 @@ class AnalyticThrowPolicy:
         and the release decision in NumPy (:func:`baselines.dynamics.inverse_dynamics_batch`,
         the same operations as the per-env path; NumPy's ``cos`` and ``sin`` may differ from
         ``math``'s in the last bit). Returns float32 ``(n, 3)``."""
+        rows = list(envs)
+        times = batch[:, _TIME]
+        found = [self._episodes[k] for k in rows]
+        steps = np.array([-1 if e is None else e.steps for e in found])
+        # A new plan where an episode starts (as _episode_for decides), then its checks.
+        starting = (steps < 0) | ((steps > 0) & (starts | (times < 0.5 * self.dt)))
+        steps[starting] = 0
         episodes = [
-            self._episode_for(k, row, bool(s))
-            for k, row, s in zip(envs, batch, starts, strict=True)
+            e if e is not None and not new else self._episode_for(k, row, bool(s))
+            for k, e, new, row, s in zip(rows, found, starting, batch, starts, strict=True)
         ]
-        times = batch[:, _TIME].tolist()
-        references = [self._reference_at(e, t) for e, t in zip(episodes, times, strict=True)]
-        ref = np.array(references, dtype=float)  # (n, 3, 2): q_d, qd_d, qdd_d
+        changed = np.abs(batch[:, _TARGET] - self._batch.target[rows]).max(axis=1) > 1e-9
+        for j in np.flatnonzero(changed).tolist():
+            self._episode_for(rows[j], batch[j], bool(starts[j]))  # raises, naming the env
+        # The references by step, from the tables; a time the table does not hold (past the
+        # plan's end, say) is evaluated.
+        ref, cached = self._batch.references(rows, steps, times)
+        for j in np.flatnonzero(~cached).tolist():
+            ref[j] = self._reference_at(episodes[j], float(times[j]))
         q_d, qd_d, qdd_d = ref[:, 0], ref[:, 1], ref[:, 2]
         q, qd = batch[:, _Q], batch[:, _QD]
         kp, kv = self.controller.kp, self.controller.kv
@@ -417,14 +484,15 @@ class AnalyticThrowPolicy:
         low, high = available_torque(qd, self.torque_limit, self.no_load_speed)
         torque = np.minimum(np.maximum(tau, low), high)
         clipped = (torque != tau).any(axis=1).tolist()
-        release_times = [e.plan.release_time - 0.5 * self.dt for e in episodes]
+        release_times = self._batch.release_time[rows] - 0.5 * self.dt
         actions = np.empty((len(batch), 3), dtype=np.float32)
         actions[:, :2] = torque / self.torque_limit
-        actions[:, 2] = np.where(np.array(times) >= np.array(release_times), 1.0, -1.0)
+        actions[:, 2] = np.where(times >= release_times, 1.0, -1.0)
+        references = ref.tolist()
         for e, c, t, r in zip(episodes, clipped, torque.tolist(), references, strict=True):
             e.saturated_steps += c
             e.last_torque = (t[0], t[1])
-            e.last_reference = r
+            e.last_reference = (r[0], r[1], r[2])
             e.steps += 1
         return actions
 

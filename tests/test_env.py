@@ -536,3 +536,19 @@ def test_array_and_scalar_servo_limits_are_the_same_formula():
     scalar = np.array([torque_bounds(float(w), 6.9, 7.54) for w in qd])
     np.testing.assert_array_equal(low, scalar[:, 0])
     np.testing.assert_array_equal(high, scalar[:, 1])
+
+
+def test_the_batched_torque_clip_is_the_per_arm_clip_to_the_bit():
+    from throw_env.servo import clip_torque_pair, clip_torques
+
+    rng = np.random.default_rng(3)
+    n = 400
+    tau = rng.uniform(-9.0, 9.0, (n, 2))
+    qd = rng.uniform(-10.0, 10.0, (n, 2))
+    stall = np.repeat(rng.uniform(5.0, 8.0, (n, 1)), 2, axis=1)
+    no_load = np.repeat(rng.uniform(6.0, 9.0, (n, 1)), 2, axis=1)
+    clipped, any_clipped = clip_torques(tau, qd, stall, no_load)
+    rows = [clip_torque_pair(*tau[i], *qd[i], *stall[i], *no_load[i]) for i in range(n)]
+    np.testing.assert_array_equal(clipped, [(t1, t2) for t1, t2, _ in rows])
+    np.testing.assert_array_equal(any_clipped, [c for _, _, c in rows])
+    assert 0 < any_clipped.sum() < n  # both kinds of row were seen

@@ -337,13 +337,21 @@ class ThrowArmPhysics:
         self, tau_command: Sequence[float], release_command: bool, rng: np.random.Generator
     ) -> tuple[float, float]:
         """One control step: the command through the servo bus, then ``frame_skip`` physics
-        steps at the torque the joints get. A release command that arrives (``delay_steps``
-        later) opens the grip ``release_delay`` s after it, at the nearest physics step, in this
-        control step or a later one. Returns the torque, N m."""
+        steps at the torque the joints get (:meth:`actuate_transmitted`). Returns the torque,
+        N m."""
         v = self._qvel.item
         applied, release_arrives = self.bus.transmit(
             tau_command, release_command, (v(self._w1), v(self._w2)), rng
         )
+        self.actuate_transmitted(applied, release_arrives)
+        return applied
+
+    def actuate_transmitted(self, applied: Sequence[float], release_arrives: bool) -> None:
+        """The physics of one control step, with the servo bus's output given: ``frame_skip``
+        physics steps at joint torque ``applied`` (N m). A release command that arrives
+        (``release_arrives``, ``delay_steps`` after it was sent) opens the grip
+        ``release_delay`` s after it, at the nearest physics step, in this control step or a
+        later one."""
         if release_arrives and self._release_at is None and not self.released:
             self._release_at = self.time + self.release_delay
         n = self.frame_skip
@@ -356,7 +364,11 @@ class ThrowArmPhysics:
                 n -= max(0, k)
         if n > 0:
             self.step(applied, n)
-        return applied
+
+    @property
+    def release_pending(self) -> bool:
+        """Whether a release command has arrived and the grip has yet to open."""
+        return self._release_at is not None
 
     def step(self, ctrl: Sequence[float], n_steps: int, kinematics: bool = True) -> None:
         """``n_steps`` physics steps at constant joint torque ``ctrl``, then (unless told not to)

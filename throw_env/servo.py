@@ -144,6 +144,18 @@ def clip_torque_pair(
     return c1, c2, (c1 != t1) or (c2 != t2)
 
 
+def clip_torques(
+    tau: np.ndarray, qd: np.ndarray, stall_torque: np.ndarray, no_load_speed: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Many arms' joint torques clipped to their torque-speed limits at once: ``tau`` (N m),
+    ``qd`` (rad/s), ``stall_torque`` (N m) and ``no_load_speed`` (rad/s), each ``(n, 2)``.
+    Returns the clipped torques ``(n, 2)`` and, per arm, whether either joint was clipped
+    ``(n,)``: :func:`clip_torque_pair` row by row, to the bit (the same operations on arrays)."""
+    low, high = available_torque(qd, stall_torque, no_load_speed)
+    clipped = np.minimum(np.maximum(tau, low), high)
+    return clipped, (clipped != tau).any(axis=1)
+
+
 class ServoBus:
     """Delay, noise and the torque-speed limit between a command and the joints.
 
@@ -202,20 +214,35 @@ class ServoBus:
         """What the servos act on this control step for a new command: the torque the joints
         get (N m per joint: the command of ``delay_steps`` steps ago, plus noise, clipped to the
         torque-speed limit at the joint speeds ``qd``, rad/s) and whether that old command asked
-        for the release. Counts a clipped step in ``saturated_steps``."""
-        if self.delay_steps:
-            self._queue.append((tau_command, bool(release)))
-            tau, release_now = self._queue[0]
-        else:
-            tau, release_now = tau_command, bool(release)
-        t1, t2 = float(tau[0]), float(tau[1])
-        if self.torque_noise > 0:
-            noise = rng.normal(0.0, self.torque_noise, 2) * self.stall_torque
-            t1, t2 = t1 + float(noise[0]), t2 + float(noise[1])
+        for the release. Counts a clipped step in ``saturated_steps``.
+
+        The same as :meth:`delayed`, then :meth:`noisy`, then the limit
+        (:func:`clip_torque_pair`); a vector env runs the first two per arm and the limit for
+        all its arms at once (:func:`clip_torques`)."""
+        tau, release_now = self.delayed(tau_command, release)
+        t1, t2 = self.noisy(tau, rng)
         s1, s2, n1, n2 = self._limits
         c1, c2, clipped = clip_torque_pair(t1, t2, float(qd[0]), float(qd[1]), s1, s2, n1, n2)
         self.saturated_steps += clipped
         return (c1, c2), release_now
+
+    def delayed(self, tau_command: Sequence[float], release: bool) -> tuple[Sequence[float], bool]:
+        """Queue a new command; return the one that reaches the servos this control step (sent
+        ``delay_steps`` steps ago: the torques, N m, and whether it asked for the release)."""
+        if not self.delay_steps:
+            return tau_command, bool(release)
+        self._queue.append((tau_command, bool(release)))
+        return self._queue[0]
+
+    def noisy(self, tau: Sequence[float], rng: np.random.Generator) -> tuple[float, float]:
+        """The torques ``tau`` (N m) plus this step's current-sensing noise: Gaussian, std
+        ``torque_noise`` times the stall torque, drawn from ``rng`` (nothing is drawn when the
+        noise is off)."""
+        t1, t2 = float(tau[0]), float(tau[1])
+        if self.torque_noise > 0:
+            noise = rng.normal(0.0, self.torque_noise, 2) * self.stall_torque
+            t1, t2 = t1 + float(noise[0]), t2 + float(noise[1])
+        return t1, t2
 
     def brake(self, qd1: float, qd2: float, gain: float) -> tuple[float, float]:
         """A viscous brake ``-gain * qd`` (N m s/rad times rad/s) per joint, inside the

@@ -30,6 +30,7 @@ not truncated, and its ``info`` is the reset's). ``max_episode_steps`` truncates
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -41,8 +42,12 @@ from gymnasium.vector.utils import batch_space
 
 from throw_env import validation
 from throw_env.errors import ConfigError
+from throw_env.servo import clip_torques
 from throw_env.throw_arm_basket_v0 import ThrowArmBasketEnv
 from throw_env.throw_arm_v0 import _OBS, ACTION_NAMES, ThrowArmEnv
+
+_QD = slice(_OBS["qd_shoulder"], _OBS["qd_elbow"] + 1)  # adjacent (ThrowArmPhysics.arm_state)
+_Q_ELBOW = _OBS["q_elbow"]
 
 #: What a single env's ``step`` returns: ``(obs, reward, terminated, truncated, info)``.
 StepResult = tuple[np.ndarray, float, bool, bool, dict[str, Any]]
@@ -144,10 +149,24 @@ class ThrowArmVectorEnv(VectorEnv):
         self._steps = np.zeros(n, dtype=np.int64)
         self._needs_reset = np.zeros(n, dtype=bool)
         self._started = False
-        # Per step: the scaled torque commands and release flags, and what each arm's step
+        # Per arm, between steps: its joint speeds (rad/s, what the bus's torque-speed limit
+        # reads), this episode's servo limits (N m, rad/s, from its supply voltage), whether
+        # its bus delays or adds noise (then that part runs per arm), whether its grip is open
+        # or opening (its steps are then the single env's own), and the common steps' peak
+        # |torque| (N m) and smallest elbow angle (rad), owed to its episode's bookkeeping.
+        self._qd = np.zeros((n, 2))
+        self._stall = np.zeros((n, 2))
+        self._no_load = np.zeros((n, 2))
+        self._bus_per_arm = np.zeros(n, dtype=bool)
+        self._free = np.zeros(n, dtype=bool)
+        self._peak = np.zeros((n, 2))
+        self._min_elbow = np.full(n, np.inf)
+        # Per step: the torques the joints get (N m), whether a release command arrives,
+        # whether the step is the common one, the clipped actions, and what each arm's step
         # returned when its own code finished it (None: the batched common step).
-        self._commands: list[tuple[float, float]] = []
-        self._releases: list[bool] = []
+        self._applied: list[list[float]] = []
+        self._arrives: list[bool] = []
+        self._common: list[bool] = []
         self._clipped: np.ndarray = np.zeros((n, len(ACTION_NAMES)))
         self._finished: list[StepResult | None] = []
 
@@ -221,13 +240,18 @@ class ThrowArmVectorEnv(VectorEnv):
             step, whose reward is in ``rewards`` and whose ``info`` has only the reward terms).
             :attr:`observations` holds every stepped arm's new observation.
         """
-        tau = actions[:, :2] * self._torque_limit
-        self._commands = list(map(tuple, tau.tolist()))
-        self._releases = (actions[:, 2] > 0.0).tolist()
+        arms = list(arms)
+        applied, arrives = self._transmit(actions, arms)
+        common = ~self._free & ~arrives & self._batched
+        self._applied, self._arrives, self._common = (
+            applied.tolist(),
+            arrives.tolist(),
+            common.tolist(),
+        )
         self._clipped = actions
         self._finished = [None] * self.num_envs
         if self._pool is None:
-            self._advance(list(arms))
+            self._advance(arms)
         else:
             chosen = set(arms)
             chunks = [[i for i in chunk if i in chosen] for chunk in self._chunks]
@@ -239,9 +263,13 @@ class ThrowArmVectorEnv(VectorEnv):
         stepped = np.zeros(self.num_envs, dtype=bool)
         stepped[list(arms)] = True
         rewards[~stepped] = 0.0
-        # The common step's observation: the arm state each arm wrote, then the rest at once.
+        # The common step's observation: the arm state each arm wrote, then the rest at once;
+        # its torques and elbow angle owed to the episode's peaks (paid at its next own step).
         obs = self._obs
         common = [i for i in arms if self._finished[i] is None]
+        self._qd[common] = obs[common, _QD]
+        self._peak[common] = np.maximum(self._peak[common], np.abs(applied[common]))
+        self._min_elbow[common] = np.minimum(self._min_elbow[common], obs[common, _Q_ELBOW])
         obs[common, _OBS["target_x"]] = self._targets[common, 0]
         obs[common, _OBS["target_z"]] = self._targets[common, 1]
         obs[common, _OBS["time"]] = [self.envs[i].data.time for i in common]
@@ -273,36 +301,81 @@ class ThrowArmVectorEnv(VectorEnv):
 
     # --- Internals ---------------------------------------------------------------------------
 
+    def _transmit(self, actions: np.ndarray, arms: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """The servo bus of ``arms`` for one step (:meth:`throw_env.servo.ServoBus.transmit`):
+        each arm's delay and noise where its bus has them (per arm: its queue and its noise
+        generator are its own), then the torque-speed limit for all at once. Returns the
+        torques the joints get ``(num_envs, 2)`` (N m) and whether a release command arrives
+        ``(num_envs,)``; rows of other arms are zero."""
+        tau = actions[:, :2] * self._torque_limit
+        release = actions[:, 2] > 0.0
+        per_arm = [i for i in arms if self._bus_per_arm[i]]
+        if per_arm:
+            commands, releases = tau.tolist(), release.tolist()
+            for i in per_arm:
+                env = self.envs[i]
+                bus = env.physics.bus
+                command, release[i] = bus.delayed(commands[i], releases[i])
+                tau[i] = bus.noisy(command, env._step_rng)
+        applied = np.zeros((self.num_envs, 2))
+        arrives = np.zeros(self.num_envs, dtype=bool)
+        applied[arms], clipped = clip_torques(
+            tau[arms], self._qd[arms], self._stall[arms], self._no_load[arms]
+        )
+        arrives[arms] = release[arms]
+        for i in np.asarray(arms)[clipped].tolist():
+            self.envs[i].physics.bus.saturated_steps += 1
+        return applied, arrives
+
     def _advance(self, arms: list[int]) -> None:
-        """Step ``arms`` (one thread's share): each arm's actuation, then either the common
-        step's arm state (written into its observation row) or the single env's own finish."""
-        commands, releases, clipped = self._commands, self._releases, self._clipped
-        batched, swing_end = self._batched, self._max_swing_time - 1e-9
+        """Step ``arms`` (one thread's share). A common step (the grip shut and staying shut)
+        is ``frame_skip`` physics steps and the arm state written into its observation row;
+        any other step, or a common one that ends the swing or meets a blow-up, is finished by
+        the single env's own code (:meth:`ThrowArmEnv._finish_step`)."""
+        applied, arrives, common, clipped = (
+            self._applied,
+            self._arrives,
+            self._common,
+            self._clipped,
+        )
+        swing_end = self._max_swing_time - 1e-9
         for i in arms:
             env = self.envs[i]
-            episode = env._current_episode()
             physics = env.physics
-            held = not physics.released
             time_before = physics.time
-            applied = physics.actuate(commands[i], releases[i], env._step_rng)
-            if (
-                batched
-                and held
-                and not physics.released
-                and not physics.was_reset(time_before)
-                and physics.state_is_finite()
-                and physics.time < swing_end
-            ):
-                episode.note_held_step(applied, physics.elbow_angle)
-                physics.arm_state(self._obs[i])
+            held = not physics.released
+            torque = applied[i]
+            if common[i]:
+                physics.step(torque, physics.frame_skip)
+                if (
+                    not physics.was_reset(time_before)
+                    and physics.state_is_finite()
+                    and physics.time < swing_end
+                ):
+                    physics.arm_state(self._obs[i])
+                    continue
             else:
-                # The single env reports its last sound observation after a blow-up: the
-                # vector env's (its common steps do not write the single env's own).
-                env._last_obs[:] = self._obs[i]
-                a1, a2, a3 = clipped[i].tolist()
-                self._finished[i] = env._finish_step(
-                    episode, (a1, a2, a3), applied, held, time_before
-                )
+                physics.actuate_transmitted(torque, arrives[i])
+            episode = env._current_episode()
+            self._pay_peaks(i, episode)
+            # The single env reports its last sound observation after a blow-up: the vector
+            # env's (its common steps do not write the single env's own).
+            env._last_obs[:] = self._obs[i]
+            a1, a2, a3 = clipped[i].tolist()
+            self._finished[i] = env._finish_step(
+                episode, (a1, a2, a3), (torque[0], torque[1]), held, time_before
+            )
+            self._qd[i] = physics.joint_state()[1]
+            self._free[i] = physics.released or physics.release_pending
+
+    def _pay_peaks(self, i: int, episode: Any) -> None:
+        """Add arm ``i``'s common steps' peak torques and smallest elbow angle to its episode
+        (``Episode.note_held_step``: maxima and minima, so the order does not matter)."""
+        elbow = float(self._min_elbow[i])
+        t1, t2 = self._peak[i].tolist()
+        episode.note_held_step((t1, t2), elbow if math.isfinite(elbow) else None)
+        self._peak[i] = 0.0
+        self._min_elbow[i] = math.inf
 
     def _common_infos(self, rewards: np.ndarray, active: list[int]) -> dict[str, Any]:
         """The ``info`` of the common step (``ThrowArmEnv._get_rew``'s keys) for the stepped
@@ -327,6 +400,13 @@ class ThrowArmVectorEnv(VectorEnv):
     def _reset_arm(self, i: int, seed: int | None, options: dict[str, Any]) -> dict[str, Any]:
         env = self.envs[i]
         obs, info = env.reset(seed=seed, options=options or None)
+        physics = env.physics
+        bus = physics.bus
+        self._qd[i] = physics.joint_state()[1]
+        self._stall[i], self._no_load[i] = bus.stall_torque, bus.no_load_speed
+        self._bus_per_arm[i] = bus.delay_steps > 0 or bus.torque_noise > 0
+        self._free[i] = physics.released or physics.release_pending
+        self._peak[i], self._min_elbow[i] = 0.0, math.inf
         self._obs[i] = obs
         self._targets[i] = env.target
         self._steps[i] = 0
