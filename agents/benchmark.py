@@ -288,6 +288,33 @@ def _replay(fx: _Fixtures, logs: Sequence[_ThrowLog]) -> tuple[float, float]:
     return total, flight
 
 
+def _replay_together(vec: Any, logs: Sequence[_ThrowLog]) -> float:
+    """Seconds of raw ``mj_step(nstep=frame_skip)`` for the logged throws of a vector env's
+    arms stepped together, as the vector env steps them: control step by control step, each
+    arm on its own model and a data of its own (the physics limit of ``N`` arms, whose data
+    do not all fit in the cache as one arm's do)."""
+    arms = [env for env, log in zip(vec.envs, logs, strict=True) if log.ctrl]
+    logs = [log for log in logs if log.ctrl]
+    models = [env.model for env in arms]
+    datas = [mujoco.MjData(m) for m in models]
+    grips = [m.equality("grip").id for m in models]
+    nstep = arms[0].frame_skip if arms else 1
+    for m, d, log in zip(models, datas, logs, strict=True):
+        d.qpos[:] = log.qpos
+        mujoco.mj_forward(m, d)
+    clock, total = time.perf_counter, 0.0
+    for k in range(max((len(log.ctrl) for log in logs), default=0)):
+        t0 = clock()
+        for m, d, log, grip in zip(models, datas, logs, grips, strict=True):
+            if k < len(log.ctrl):
+                if k == log.release_step:
+                    d.eq_active[grip] = 0
+                d.ctrl[:] = log.ctrl[k]
+                mujoco.mj_step(m, d, nstep=nstep)
+        total += clock() - t0
+    return total
+
+
 # --- The native vector env --------------------------------------------------------------------
 
 
@@ -337,7 +364,12 @@ def measure_vector(fx: _Fixtures, c: BenchConfig, r: int) -> Figures:
         if threads == 1:
             raw, _ = _replay(fx, logs)
             out["vector_physics_rate"] = vec.num_envs / raw
+            out["vector_physics_together_rate"] = vec.num_envs / _replay_together(vec, logs)
     out["vector_vs_physics"] = out["vector1_rate"] / out["vector_physics_rate"]
+    out["vector_vs_physics_together"] = out["vector1_rate"] / out["vector_physics_together_rate"]
+    out["physics_together_vs_alone"] = (
+        out["vector_physics_together_rate"] / out["vector_physics_rate"]
+    )
     out["vector_vs_physics_unplanned"] = out["vector_vs_physics"] / (
         1.0 - out["vector1_plan_share"]
     )
@@ -817,6 +849,13 @@ def report(values: dict[str, list[float]], elapsed: float, config: BenchConfig) 
             "vector1_rate",
         ),
         ("  the same throws as raw physics, throws/s", "vector_physics_rate"),
+        (
+            "  the same throws as raw physics of the arms stepped together (each its own data), "
+            "throws/s",
+            "vector_physics_together_rate",
+        ),
+        ("    / one throw at a time (the cache's share of the limit)", "physics_together_vs_alone"),
+        ("  throws/s / raw physics of the arms stepped together", "vector_vs_physics_together"),
         ("  the plans' share of its time (made one arm at a time)", "vector1_plan_share"),
         ("  throws/s / raw physics, the plans' time left out", "vector_vs_physics_unplanned"),
         ("  2 threads, throws/s", "vector2_rate"),
