@@ -709,7 +709,9 @@ def report(results: dict[str, Any], config: NoiseFloorConfig, provenance: Proven
         f"{reps} times with only the per-throw randomness redrawn: the per-step torque noise "
         "(`ThrowArmEnv._step_rng`) and the gripper's release jitter (`physics.release_delay`, "
         "drawn once per throw). What a policy could know about a throw is the same in every "
-        "replication; what varies between them no policy can remove. How: "
+        "replication; what varies between them no policy that throws as the baseline does "
+        "can remove (a correction moves the release a little, and a faster release spreads "
+        "further under the same jitter: the floor is the baseline's swing's). How: "
         "`agents/noise_floor.py`'s docstring.",
         "",
         '**The error** is the project\'s `info["landing_error"]`: the distance from the target '
@@ -802,7 +804,7 @@ def _goal_section(results: dict[str, Any], matches: int) -> list[str]:
     c = res["learner_C_throws2to5_mm"]["both"]
     fraction = goal["allowed_fraction_of_static_bias"]
     removed = 1.0 - fraction
-    much = "nearly all of it" if removed >= 0.75 else "most of it" if removed > 0.5 else ""
+    much = "most of it" if removed > 0.5 else ""
     return [
         "## What the floor means for the goal",
         "",
@@ -812,7 +814,8 @@ def _goal_section(results: dict[str, Any], matches: int) -> list[str]:
         f"`docs/results/match.md`'s static-baseline cell): {target:.2f} mm. The floor is "
         f"A = {a:.2f} mm ({a_lo:.2f}-{a_hi:.2f} over matches), so the goal lies "
         f"{abs(target - a):.2f} mm " + ("above" if target >= a else "below") + " it. A "
-        "policy that knew every robot's bias exactly would still miss by the floor; what it "
+        "policy that knew every robot's bias exactly, throwing as the baseline does, would "
+        "still miss by the floor; what it "
         "may leave of the bias has that margin. On these throws' own noise, a constant bias of "
         f"{goal['allowed_constant_bias_mm']:.2f} mm on every throw (either sign) already takes "
         "the median error to the goal. As a share: a policy that leaves the same share of "

@@ -181,3 +181,32 @@ def test_bad_input_names_the_value() -> None:
         vec.reset(options={"perturbation": [{}, {}, {}]})
     with pytest.raises(ValueError, match="reset_mask"):
         vec.reset(options={"reset_mask": [True]})
+
+
+def test_an_env_with_its_own_actuation_is_refused_and_an_ended_arm_is_not_stepped() -> None:
+    """The vector env runs the servo bus and the physics steps itself: an env whose step or
+    actuation is its own would be skipped, so it is refused; and step_arms on an arm whose
+    episode has ended raises before any arm moves."""
+    from throw_env.physics import ThrowArmPhysics
+    from throw_env.throw_arm_v0 import ThrowArmEnv
+
+    class OwnPhysics(ThrowArmPhysics):
+        def actuate(self, tau_command: Any, release_command: bool, rng: Any) -> Any:
+            return super().actuate(tau_command, release_command, rng)
+
+    class OwnEnv(ThrowArmEnv):
+        _physics_class = OwnPhysics
+
+    with pytest.raises(ConfigError, match="OwnPhysics overrides ThrowArmPhysics.actuate"):
+        ThrowArmVectorEnv(2, OwnEnv)
+    vec = _make("ThrowArm-v0", 2)
+    policy = AnalyticThrowPolicy(vec)
+    obs, _ = vec.reset(seed=0)
+    ended = np.zeros(2, dtype=bool)
+    while not ended[0]:
+        obs, _, terminated, truncated, _ = vec.step(policy.predict(obs)[0])
+        ended |= terminated | truncated
+    time_of_arm_1 = vec.envs[1].data.time
+    with pytest.raises(RuntimeError, match="after the episode ended"):
+        vec.step_arms(vec.check_actions(np.zeros((2, 3))), [1, 0])
+    assert vec.envs[1].data.time == time_of_arm_1  # nothing moved

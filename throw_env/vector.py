@@ -12,10 +12,14 @@ physics, which in the single env costs about half as much again as the physics i
 (``docs/results/bench.md``):
 
 - the actions are checked, clipped and scaled for all arms at once;
-- each arm's step runs only its actuation (``ThrowArmPhysics.actuate``: the servo bus and
-  ``frame_skip`` physics steps) and, for the common step (the ball still in the hand, nothing
-  ending), the observation's arm state; the reward, the ``info`` and the rest of the
-  observation are computed for all arms at once in NumPy;
+- the servo bus (``ThrowArmPhysics.actuate``'s first half, ``ServoBus.transmit``): each arm's
+  delay queue and noise where its bus has them, then the torque-speed limit for all arms at
+  once (``throw_env.servo.clip_torques``);
+- the common step (the grip shut and staying shut, nothing ending) is the arm's
+  ``frame_skip`` physics steps and the observation's arm state; its blow-up checks are per arm,
+  its bookkeeping (torque peaks, the smallest elbow angle) in arrays, paid into the arm's
+  episode before its own code next finishes a step; the reward, the ``info`` and the rest of
+  the observation are computed for all arms at once in NumPy;
 - a step in which something happens (the grip opens, the ball flies, the swing times out, the
   simulation blows up) is finished by the single env's own code
   (``ThrowArmEnv._finish_step``), one arm at a time;
@@ -42,7 +46,8 @@ from gymnasium.vector.utils import batch_space
 
 from throw_env import validation
 from throw_env.errors import ConfigError
-from throw_env.servo import clip_torques
+from throw_env.physics import ThrowArmPhysics
+from throw_env.servo import ServoBus, clip_torques
 from throw_env.throw_arm_basket_v0 import ThrowArmBasketEnv
 from throw_env.throw_arm_v0 import _OBS, ACTION_NAMES, ThrowArmEnv
 
@@ -82,8 +87,8 @@ class ThrowArmVectorEnv(VectorEnv):
             ``"rgb_array"`` is allowed; ``"human"`` is not).
 
     Attributes:
-        envs: the arms' single envs, unwrapped (read them; stepping one directly breaks the
-            vector env's bookkeeping).
+        envs: the arms' single envs, unwrapped (read them; stepping, resetting or restoring one
+            directly breaks the vector env's bookkeeping).
 
     Raises:
         ConfigError: for a bad ``num_envs``, ``num_threads``, ``max_episode_steps`` or
@@ -139,6 +144,7 @@ class ThrowArmVectorEnv(VectorEnv):
         self._batched = all(
             getattr(env_class, name) is getattr(ThrowArmEnv, name) for name in _BATCHED_METHODS
         )
+        check_own_actuation(env_class, first.physics)
         n = self.num_envs
         self._torque_limit = np.array([env._torque_limit for env in self.envs])  # (n, 2), N m
         self._ctrl_cost_weight = first._ctrl_cost_weight
@@ -241,6 +247,8 @@ class ThrowArmVectorEnv(VectorEnv):
             :attr:`observations` holds every stepped arm's new observation.
         """
         arms = list(arms)
+        for i in arms:  # refuse an arm whose episode has ended before anything moves
+            self.envs[i]._current_episode()
         applied, arrives = self._transmit(actions, arms)
         common = ~self._free & ~arrives & self._batched
         self._applied, self._arrives, self._common = (
@@ -466,6 +474,28 @@ def check_autoreset_mode(mode: Any, supported: AutoresetMode, env: str) -> None:
         raise ConfigError(
             f"autoreset_mode = {mode!r}: {env} supports {supported!r} ({supported.value!r}) only"
         )
+
+
+def check_own_actuation(env_class: type[ThrowArmEnv], physics: ThrowArmPhysics) -> None:
+    """Refuse an env whose step, actuation or servo bus is its own: the vector env runs the
+    bus and the physics steps itself (``ServoBus.delayed``, ``noisy``, :func:`clip_torques`,
+    ``ThrowArmPhysics.actuate_transmitted``), so an override of ``ThrowArmEnv.step``,
+    ``ThrowArmPhysics.actuate`` or ``ServoBus.transmit`` would be skipped.
+
+    Raises:
+        ConfigError: naming the class and the method.
+    """
+    for owner, base, name in (
+        (env_class, ThrowArmEnv, "step"),
+        (type(physics), ThrowArmPhysics, "actuate"),
+        (type(physics.bus), ServoBus, "transmit"),
+    ):
+        if getattr(owner, name) is not getattr(base, name):
+            raise ConfigError(
+                f"{owner.__name__} overrides {base.__name__}.{name}, which the native vector "
+                "env does not call (it runs the servo bus and the physics steps itself): use "
+                "gymnasium's SyncVectorEnv for it"
+            )
 
 
 def _positive_int(name: str, value: Any) -> int:
