@@ -49,7 +49,7 @@ from throw_env.errors import ConfigError
 from throw_env.physics import ThrowArmPhysics
 from throw_env.servo import ServoBus, clip_torques
 from throw_env.throw_arm_basket_v0 import ThrowArmBasketEnv
-from throw_env.throw_arm_v0 import _OBS, ACTION_NAMES, ThrowArmEnv
+from throw_env.throw_arm_v0 import _OBS, ACTION_NAMES, Episode, ThrowArmEnv
 
 _QD = slice(_OBS["qd_shoulder"], _OBS["qd_elbow"] + 1)  # adjacent (ThrowArmPhysics.arm_state)
 _Q_ELBOW = _OBS["q_elbow"]
@@ -376,7 +376,7 @@ class ThrowArmVectorEnv(VectorEnv):
             self._qd[i] = physics.joint_state()[1]
             self._free[i] = physics.released or physics.release_pending
 
-    def _pay_peaks(self, i: int, episode: Any) -> None:
+    def _pay_peaks(self, i: int, episode: Episode) -> None:
         """Add arm ``i``'s common steps' peak torques and smallest elbow angle to its episode
         (``Episode.note_held_step``: maxima and minima, so the order does not matter)."""
         elbow = float(self._min_elbow[i])
