@@ -26,7 +26,7 @@ from baselines.dynamics import inverse_dynamics_batch
 from baselines.planning import ReleaseCorrection, ThrowPlan, ThrowPlanner, physics_of
 from throw_env import validation
 from throw_env.errors import ConfigError
-from throw_env.servo import available_torque, clip_torque_pair
+from throw_env.servo import clip_torque_pair, clip_torques
 from throw_env.throw_arm_v0 import OBSERVATION_NAMES
 from throw_env.vector import ThrowArmVectorEnv
 
@@ -481,9 +481,8 @@ class AnalyticThrowPolicy:
         kp, kv = self.controller.kp, self.controller.kv
         accel = qdd_d + kv * (qd_d - qd) + kp * (q_d - q)
         tau = inverse_dynamics_batch(self.params, q, qd, accel)
-        low, high = available_torque(qd, self.torque_limit, self.no_load_speed)
-        torque = np.minimum(np.maximum(tau, low), high)
-        clipped = (torque != tau).any(axis=1).tolist()
+        torque, saturated = clip_torques(tau, qd, self.torque_limit, self.no_load_speed)
+        clipped = saturated.tolist()
         release_times = self._batch.release_time[rows] - 0.5 * self.dt
         actions = np.empty((len(batch), 3), dtype=np.float32)
         actions[:, :2] = torque / self.torque_limit

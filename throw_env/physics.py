@@ -366,9 +366,10 @@ class ThrowArmPhysics:
             self.step(applied, n)
 
     @property
-    def release_pending(self) -> bool:
-        """Whether a release command has arrived and the grip has yet to open."""
-        return self._release_at is not None
+    def releasing(self) -> bool:
+        """Whether the grip is open or opening: the ball has left the hand, or a release command
+        has arrived and the grip opens at its time (no control step from here keeps it shut)."""
+        return self.released or self._release_at is not None
 
     def step(self, ctrl: Sequence[float], n_steps: int, kinematics: bool = True) -> None:
         """``n_steps`` physics steps at constant joint torque ``ctrl``, then (unless told not to)

@@ -147,8 +147,9 @@ def clip_torque_pair(
 def clip_torques(
     tau: np.ndarray, qd: np.ndarray, stall_torque: np.ndarray, no_load_speed: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Many arms' joint torques clipped to their torque-speed limits at once: ``tau`` (N m),
-    ``qd`` (rad/s), ``stall_torque`` (N m) and ``no_load_speed`` (rad/s), each ``(n, 2)``.
+    """Many arms' joint torques clipped to their torque-speed limits at once: ``tau`` (N m) and
+    ``qd`` (rad/s), ``(n, 2)``; ``stall_torque`` (N m) and ``no_load_speed`` (rad/s), ``(n, 2)``
+    or one per joint, ``(2,)``.
     Returns the clipped torques ``(n, 2)`` and, per arm, whether either joint was clipped
     ``(n,)``: :func:`clip_torque_pair` row by row, to the bit (the same operations on arrays)."""
     low, high = available_torque(qd, stall_torque, no_load_speed)

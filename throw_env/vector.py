@@ -374,7 +374,7 @@ class ThrowArmVectorEnv(VectorEnv):
                 episode, (a1, a2, a3), (torque[0], torque[1]), held, time_before
             )
             self._qd[i] = physics.joint_state()[1]
-            self._free[i] = physics.released or physics.release_pending
+            self._free[i] = physics.releasing
 
     def _pay_peaks(self, i: int, episode: Episode) -> None:
         """Add arm ``i``'s common steps' peak torques and smallest elbow angle to its episode
@@ -413,7 +413,7 @@ class ThrowArmVectorEnv(VectorEnv):
         self._qd[i] = physics.joint_state()[1]
         self._stall[i], self._no_load[i] = bus.stall_torque, bus.no_load_speed
         self._bus_per_arm[i] = bus.delay_steps > 0 or bus.torque_noise > 0
-        self._free[i] = physics.released or physics.release_pending
+        self._free[i] = physics.releasing
         self._peak[i], self._min_elbow[i] = 0.0, math.inf
         self._obs[i] = obs
         self._targets[i] = env.target
