@@ -12,13 +12,20 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco
+import numpy as np
 import pytest
 
 from throw_env.assets import MODEL_PATH
+from throw_env.throw_arm_v0 import _OBS
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = ROOT / "scripts"
 MODELS = ROOT / "models"
+#: The observation's hand position and velocity: the native vector env's held steps compute
+#: them in NumPy (throw_env.held_swings.arm_state), equal to MuJoCo's to about 1e-16 m, m/s.
+HAND = np.zeros(len(_OBS), dtype=bool)
+HAND[_OBS["hand_x"] : _OBS["hand_vz"] + 1] = True
+HAND_ATOL = 1e-12
 
 
 @pytest.fixture(scope="session")
@@ -82,3 +89,13 @@ def signal_when(proc: subprocess.Popen, ready: Callable[[], bool], what: str, si
         if proc.poll() is None:
             proc.kill()
     return stderr
+
+
+def assert_same_obs(actual: np.ndarray, desired: np.ndarray, msg: str = "") -> None:
+    """ThrowArm observations (``(..., 12)``) equal to the bit in every entry but the hand's
+    position and velocity, which agree to ``HAND_ATOL`` (m, m/s)."""
+    actual, desired = np.asarray(actual), np.asarray(desired)
+    np.testing.assert_array_equal(actual[..., ~HAND], desired[..., ~HAND], err_msg=msg)
+    np.testing.assert_allclose(
+        actual[..., HAND], desired[..., HAND], rtol=0, atol=HAND_ATOL, err_msg=msg
+    )

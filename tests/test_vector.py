@@ -1,17 +1,21 @@
 """The native vector env (throw_env.vector): arm i is the single env seeded with seed + i, to the
-bit, on every registered id, with perturbations, across autoresets and with threads; and its
-Gymnasium surface (make_vec, spaces, the vector checker's conventions, bad input)."""
+bit, on every registered id, with perturbations, across autoresets and with threads (all but the
+hand's position and velocity in the observation, which its batched kinematics give to 1e-12);
+and its Gymnasium surface (make_vec, spaces, the vector checker's conventions, bad input)."""
 
+import copy
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import assert_same_obs
 
 import throw_env
 from baselines.evaluation import play_episode
 from baselines.policy import AnalyticThrowPolicy
 from throw_env.errors import ConfigError
+from throw_env.held_swings import chain_of
 from throw_env.perturbations import Perturbation
 from throw_env.vector import ThrowArmVectorEnv
 
@@ -54,7 +58,7 @@ def _replay_arm(
     observation, reward, end and info against the vector env's; returns the resets seen."""
     env = gym.make(env_id, **kwargs)
     obs, _ = env.reset(seed=seed + i)
-    np.testing.assert_array_equal(obs, log["obs"][0][i])
+    assert_same_obs(obs, log["obs"][0][i])
     resets = 0
     for k, actions in enumerate(log["actions"]):
         if k > 0 and log["ends"][k - 1][i]:  # next-step autoreset: this step resets arm i
@@ -78,7 +82,7 @@ def _replay_arm(
                 assert {
                     name: infos["perturbation"][name][i] for name in info["perturbation"]
                 } == info["perturbation"]
-        np.testing.assert_array_equal(obs, log["obs"][k + 1][i], err_msg=f"arm {i} step {k}")
+        assert_same_obs(obs, log["obs"][k + 1][i], msg=f"arm {i} step {k}")
     env.close()
     return resets
 
@@ -197,8 +201,17 @@ def test_an_env_with_its_own_actuation_is_refused_and_an_ended_arm_is_not_steppe
     class OwnEnv(ThrowArmEnv):
         _physics_class = OwnPhysics
 
+    class OwnStep(ThrowArmPhysics):  # a held step the vector env's rollout would skip
+        def step(self, ctrl: Any, n_steps: int, kinematics: bool = True) -> None:
+            super().step(ctrl, n_steps, kinematics)
+
+    class OwnStepEnv(ThrowArmEnv):
+        _physics_class = OwnStep
+
     with pytest.raises(ConfigError, match="OwnPhysics overrides ThrowArmPhysics.actuate"):
         ThrowArmVectorEnv(2, OwnEnv)
+    with pytest.raises(ConfigError, match="OwnStep overrides ThrowArmPhysics.step"):
+        ThrowArmVectorEnv(2, OwnStepEnv)
     vec = _make("ThrowArm-v0", 2)
     policy = AnalyticThrowPolicy(vec)
     obs, _ = vec.reset(seed=0)
@@ -210,3 +223,15 @@ def test_an_env_with_its_own_actuation_is_refused_and_an_ended_arm_is_not_steppe
     with pytest.raises(RuntimeError, match="after the episode ended"):
         vec.step_arms(vec.check_actions(np.zeros((2, 3))), [1, 0])
     assert vec.envs[1].data.time == time_of_arm_1  # nothing moved
+
+
+def test_the_batched_kinematics_refuse_an_arm_they_do_not_describe() -> None:
+    """The held steps' hand kinematics are the planar chain of arm.xml: a model whose forearm
+    is rotated in its parent is refused by name, not given a wrong hand."""
+    env = gym.make("ThrowArm-v0")
+    model = copy.copy(env.unwrapped.model)  # type: ignore[attr-defined]
+    forearm = model.body("forearm")
+    forearm.quat[:] = (np.cos(0.1), 0.0, np.sin(0.1), 0.0)
+    with pytest.raises(ConfigError, match="body 'forearm' is rotated"):
+        chain_of(model)
+    env.close()

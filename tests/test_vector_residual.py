@@ -1,11 +1,13 @@
 """The release residual's native vector env (agents.vector_residual) against the single residual
-env, and the SB3 VecEnv over native vector envs against SB3's own DummyVecEnv."""
+env, and the SB3 VecEnv over native vector envs against SB3's own DummyVecEnv (observations to
+the bit but the hand's, tests/conftest.py: assert_same_obs)."""
 
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import assert_same_obs
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import agents
@@ -74,17 +76,17 @@ def test_the_sb3_adapter_steps_as_dummy_vec_env() -> None:
     got, want = _sb3_steps(native, actions), _sb3_steps(dummy, actions)
     native.close()
     dummy.close()
-    np.testing.assert_array_equal(got[0][0], want[0][0])
+    assert_same_obs(got[0][0], want[0][0])
     ends = 0
     for (obs, rewards, dones, end), (obs2, rewards2, dones2, end2) in zip(
         got[1:], want[1:], strict=True
     ):
-        np.testing.assert_array_equal(obs, obs2)
+        assert_same_obs(obs, obs2)
         np.testing.assert_array_equal(rewards, rewards2)
         np.testing.assert_array_equal(dones, dones2)
         assert [(i, t) for i, _, t in end] == [(i, t) for i, _, t in end2]
         for (_, terminal, _), (_, terminal2, _) in zip(end, end2, strict=True):
-            np.testing.assert_array_equal(terminal, terminal2)
+            assert_same_obs(terminal, terminal2)
         ends += len(end)
     assert ends >= 2 * n  # every arm finished episodes on the way
 

@@ -146,6 +146,7 @@ class ThrowArmPhysics:
         # read them with plain indexing, a few hundred nanoseconds each.
         self._qpos, self._qvel, self._ctrl = data.qpos, data.qvel, data.ctrl
         self._eq_active, self._site_xpos = data.eq_active, data.site_xpos
+        self._warmstart = data.qacc_warmstart
         self._q1, self._q2 = (int(i) for i in self._arm_qpos)
         self._w1, self._w2 = (int(i) for i in self._arm_dofs)
         self.ball_before_step = (0.0, 0.0, 0.0, 0.0)
@@ -351,7 +352,17 @@ class ThrowArmPhysics:
         physics steps at joint torque ``applied`` (N m). A release command that arrives
         (``release_arrives``, ``delay_steps`` after it was sent) opens the grip
         ``release_delay`` s after it, at the nearest physics step, in this control step or a
-        later one."""
+        later one.
+
+        Each control step starts MuJoCo's constraint solver cold (``qacc_warmstart`` zeroed),
+        as ``mujoco.rollout`` starts each rollout: the step is then a function of the state
+        and the torque alone, so the native vector env, which steps its arms' held swings with
+        ``mujoco.rollout``, plays the single env's episodes to the bit. (The warm start is only
+        the solver's first guess: a cold start moves the state by about 1e-14 with the grip's
+        weld alone and by less than the solver's tolerance with friction loss; over 40 baseline
+        throws per preset the landings moved by at most 1e-10 m under ``realistic`` and
+        1e-9 m under ``hard``.)"""
+        self._warmstart[:] = 0.0
         if release_arrives and self._release_at is None and not self.released:
             self._release_at = self.time + self.release_delay
         n = self.frame_skip

@@ -5,7 +5,10 @@
 can be a different robot), advanced together by one ``step`` call. Arm ``i`` *is* the single env
 seeded with ``seed + i``: the vector env holds one single env per arm and runs that env's own
 actuation, flight and episode-end code on it, so the episodes are the single env's to the bit
-(tests hold them equal on every registered id, with perturbations and across autoresets).
+(tests hold them equal on every registered id, with perturbations and across autoresets). The
+one exception is the observation's hand position and velocity in a held step, which batched
+kinematics give to about 1e-16 m and m/s (``throw_env.held_swings``); nothing in an episode is
+computed from them.
 
 What one ``step`` saves over a loop of single-env steps is the per-step Python around the
 physics, which in the single env costs about half as much again as the physics itself
@@ -15,16 +18,19 @@ physics, which in the single env costs about half as much again as the physics i
 - the servo bus (``ThrowArmPhysics.actuate``'s first half, ``ServoBus.transmit``): each arm's
   delay queue and noise where its bus has them, then the torque-speed limit for all arms at
   once (``throw_env.servo.clip_torques``);
-- the common step (the grip shut and staying shut, nothing ending) is the arm's
-  ``frame_skip`` physics steps and the observation's arm state; its blow-up checks are per arm,
-  its bookkeeping (torque peaks, the smallest elbow angle) in arrays, paid into the arm's
-  episode before its own code next finishes a step; the reward, the ``info`` and the rest of
-  the observation are computed for all arms at once in NumPy;
+- the common step (the grip shut and staying shut, nothing ending) of every arm is one
+  ``mujoco.rollout`` call (:class:`throw_env.held_swings.HeldSwings`): the arms' states are
+  kept in one array and stepped in C, each with its own model, on ``num_threads`` threads
+  outside Python's GIL; the blow-up checks, the observation and the bookkeeping (torque peaks,
+  the smallest elbow angle, paid into the arm's episode before its own code next finishes a
+  step), the reward and the ``info`` are computed for all arms at once in NumPy. An arm's own
+  ``MjData`` lags while its swing is held; it is written back before the arm's own code runs,
+  and whenever :attr:`ThrowArmVectorEnv.envs` is read;
 - a step in which something happens (the grip opens, the ball flies, the swing times out, the
   simulation blows up) is finished by the single env's own code
-  (``ThrowArmEnv._finish_step``), one arm at a time;
-- with ``num_threads > 1`` the arms are split among threads: MuJoCo's ``mj_step`` releases
-  Python's GIL, so the physics of different arms runs on different cores.
+  (``ThrowArmEnv._finish_step``), one arm at a time (a held step that times out or blows up is
+  taken again from the state before it); with ``num_threads > 1`` those arms are split among
+  threads too, since MuJoCo's ``mj_step`` releases the GIL.
 
 Autoreset follows Gymnasium's ``AutoresetMode.NEXT_STEP`` (the only mode supported): the step
 after an arm's episode ends resets that arm (its action is ignored; reward 0, not terminated,
@@ -45,7 +51,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from throw_env import validation
+from throw_env.basket import BasketPhysics
 from throw_env.errors import ConfigError
+from throw_env.held_swings import HeldSwings
 from throw_env.physics import ThrowArmPhysics
 from throw_env.servo import ServoBus, clip_torques
 from throw_env.throw_arm_basket_v0 import ThrowArmBasketEnv
@@ -53,6 +61,7 @@ from throw_env.throw_arm_v0 import _OBS, ACTION_NAMES, Episode, ThrowArmEnv
 
 _QD = slice(_OBS["qd_shoulder"], _OBS["qd_elbow"] + 1)  # adjacent (ThrowArmPhysics.arm_state)
 _Q_ELBOW = _OBS["q_elbow"]
+_STATE_TIME = 0  # a physics state row starts with the time (mjSTATE_FULLPHYSICS)
 
 #: What a single env's ``step`` returns: ``(obs, reward, terminated, truncated, info)``.
 StepResult = tuple[np.ndarray, float, bool, bool, dict[str, Any]]
@@ -71,6 +80,9 @@ _STEP_KEYS = (
 #: The methods the batched common step stands in for: a subclass that overrides one of them
 #: has every step finished by its own code instead.
 _BATCHED_METHODS = ("_get_rew", "_get_obs", "_episode_end")
+#: The physics steps whose held steps (the grip shut) are ``mj_step`` calls and nothing else,
+#: which ``mujoco.rollout`` stands in for.
+_HELD_STEPS = (ThrowArmPhysics.step, BasketPhysics.step)
 
 
 class ThrowArmVectorEnv(VectorEnv):
@@ -79,16 +91,13 @@ class ThrowArmVectorEnv(VectorEnv):
     Args:
         num_envs: the number of arms, >= 1.
         env_class: the single env, :class:`ThrowArmEnv` or a subclass (the basket's).
-        num_threads: threads that step the arms' physics (at most ``num_envs``).
+        num_threads: threads that step the arms' physics (at most ``num_envs``): rollout's for the
+            held steps, Python's (each running ``mj_step``, which releases the GIL) for the rest.
         max_episode_steps: a step limit per episode, as ``gym.make``'s ``TimeLimit`` (None:
             only the env's own ends).
         autoreset_mode: ``AutoresetMode.NEXT_STEP`` (or ``"NextStep"``), the one supported.
         **kwargs: the single env's keyword arguments, the same for every arm (``render_mode``
             ``"rgb_array"`` is allowed; ``"human"`` is not).
-
-    Attributes:
-        envs: the arms' single envs, unwrapped (read them; stepping, resetting or restoring one
-            directly breaks the vector env's bookkeeping).
 
     Raises:
         ConfigError: for a bad ``num_envs``, ``num_threads``, ``max_episode_steps`` or
@@ -122,8 +131,8 @@ class ThrowArmVectorEnv(VectorEnv):
                 f"render_mode = {render_mode!r}: a vector env renders 'rgb_array' frames (one "
                 "per arm) or nothing; watch one arm with the single env instead"
             )
-        self.envs = [env_class(**kwargs) for _ in range(self.num_envs)]
-        first = self.envs[0]
+        self._envs = [env_class(**kwargs) for _ in range(self.num_envs)]
+        first = self._envs[0]
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": first.metadata["render_fps"]}
         self.single_observation_space = first.observation_space
@@ -140,13 +149,14 @@ class ThrowArmVectorEnv(VectorEnv):
             )
         self.num_threads = num_threads
         self._pool = ThreadPoolExecutor(num_threads) if num_threads > 1 else None
+        self._swings = HeldSwings([env.physics for env in self._envs], num_threads)
         self._chunks = [list(c) for c in np.array_split(np.arange(self.num_envs), num_threads)]
         self._batched = all(
             getattr(env_class, name) is getattr(ThrowArmEnv, name) for name in _BATCHED_METHODS
         )
         check_own_actuation(env_class, first.physics)
         n = self.num_envs
-        self._torque_limit = np.array([env._torque_limit for env in self.envs])  # (n, 2), N m
+        self._torque_limit = np.array([env._torque_limit for env in self._envs])  # (n, 2), N m
         self._ctrl_cost_weight = first._ctrl_cost_weight
         self._max_swing_time = first.max_swing_time
         self._obs_low, self._obs_high = first._obs_low, first._obs_high
@@ -167,12 +177,11 @@ class ThrowArmVectorEnv(VectorEnv):
         self._free = np.zeros(n, dtype=bool)
         self._peak = np.zeros((n, 2))
         self._min_elbow = np.full(n, np.inf)
-        # Per step: the torques the joints get (N m), whether a release command arrives,
-        # whether the step is the common one, the clipped actions, and what each arm's step
-        # returned when its own code finished it (None: the batched common step).
+        # Per step: the torques the joints get (N m), whether a release command arrives, the
+        # clipped actions, and what each arm's step returned when its own code finished it
+        # (None: the batched common step).
         self._applied: list[list[float]] = []
         self._arrives: list[bool] = []
-        self._common: list[bool] = []
         self._clipped: np.ndarray = np.zeros((n, len(ACTION_NAMES)))
         self._finished: list[StepResult | None] = []
 
@@ -248,46 +257,57 @@ class ThrowArmVectorEnv(VectorEnv):
         """
         arms = list(arms)
         for i in arms:  # refuse an arm whose episode has ended before anything moves
-            self.envs[i]._current_episode()
+            self._envs[i]._current_episode()
+        stepped = np.zeros(self.num_envs, dtype=bool)
+        stepped[arms] = True
         applied, arrives = self._transmit(actions, arms)
-        common = ~self._free & ~arrives & self._batched
-        self._applied, self._arrives, self._common = (
-            applied.tolist(),
-            arrives.tolist(),
-            common.tolist(),
-        )
+        obs = self._obs
+        # The common step of every arm at once (HeldSwings); an arm whose step turned out not
+        # to be common (a blow-up, the swing's end) takes it again below with its own code.
+        held = np.flatnonzero(stepped & ~self._free & ~arrives & self._batched)
+        own = stepped.copy()
+        if held.size:
+            kept, arm_state = self._swings.step(held, applied[held], self._max_swing_time - 1e-9)
+            obs[held[kept], : arm_state.shape[1]] = arm_state[kept]
+            own[held[kept]] = False
+        self._applied, self._arrives = applied.tolist(), arrives.tolist()
         self._clipped = actions
         self._finished = [None] * self.num_envs
-        if self._pool is None:
-            self._advance(arms)
+        by_own_code = np.flatnonzero(own).tolist()
+        if self._pool is None or len(by_own_code) < 2:
+            self._advance(by_own_code)
         else:
-            chosen = set(arms)
+            chosen = set(by_own_code)
             chunks = [[i for i in chunk if i in chosen] for chunk in self._chunks]
             for future in [self._pool.submit(self._advance, c) for c in chunks if c]:
                 future.result()
         rewards = -self._ctrl_cost_weight * (
             actions[:, 0] * actions[:, 0] + actions[:, 1] * actions[:, 1]
         )
-        stepped = np.zeros(self.num_envs, dtype=bool)
-        stepped[list(arms)] = True
         rewards[~stepped] = 0.0
-        # The common step's observation: the arm state each arm wrote, then the rest at once;
-        # its torques and elbow angle owed to the episode's peaks (paid at its next own step).
-        obs = self._obs
-        common = [i for i in arms if self._finished[i] is None]
+        # The common step's observation: the arm state above, then the rest at once; its
+        # torques and elbow angle owed to the episode's peaks (paid at its next own step).
+        common = np.flatnonzero(stepped & ~own)
         self._qd[common] = obs[common, _QD]
         self._peak[common] = np.maximum(self._peak[common], np.abs(applied[common]))
         self._min_elbow[common] = np.minimum(self._min_elbow[common], obs[common, _Q_ELBOW])
         obs[common, _OBS["target_x"]] = self._targets[common, 0]
         obs[common, _OBS["target_z"]] = self._targets[common, 1]
-        obs[common, _OBS["time"]] = [self.envs[i].data.time for i in common]
+        obs[common, _OBS["time"]] = self._swings.states[common, _STATE_TIME]
         obs[common, _OBS["released"]] = 0.0
         obs[common] = np.clip(obs[common], self._obs_low, self._obs_high)
-        for i in arms:
+        for i in by_own_code:
             result = self._finished[i]
             if result is not None:
                 obs[i] = result[0]
         return rewards, self._finished
+
+    @property
+    def envs(self) -> list[ThrowArmEnv]:
+        """The arms' single envs, unwrapped, each with its data brought up to date (read them;
+        stepping, resetting or restoring one directly breaks the vector env's bookkeeping)."""
+        self._swings.sync_all()
+        return self._envs
 
     @property
     def observations(self) -> np.ndarray:
@@ -298,13 +318,14 @@ class ThrowArmVectorEnv(VectorEnv):
         """One ``rgb_array`` frame per arm (with ``render_mode="rgb_array"``), else None."""
         if self.render_mode is None:
             return None
-        return tuple(env.render() for env in self.envs)
+        return tuple(env.render() for env in self.envs)  # the property: their data synced
 
     def close(self, **kwargs: Any) -> None:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
-        for env in self.envs:
+        self._swings.close()
+        for env in self._envs:
             env.close()
 
     # --- Internals ---------------------------------------------------------------------------
@@ -321,7 +342,7 @@ class ThrowArmVectorEnv(VectorEnv):
         if per_arm:
             commands, releases = tau.tolist(), release.tolist()
             for i in per_arm:
-                env = self.envs[i]
+                env = self._envs[i]
                 bus = env.physics.bus
                 command, release[i] = bus.delayed(commands[i], releases[i])
                 tau[i] = bus.noisy(command, env._step_rng)
@@ -332,38 +353,24 @@ class ThrowArmVectorEnv(VectorEnv):
         )
         arrives[arms] = release[arms]
         for i in np.asarray(arms)[clipped].tolist():
-            self.envs[i].physics.bus.saturated_steps += 1
+            self._envs[i].physics.bus.saturated_steps += 1
         return applied, arrives
 
     def _advance(self, arms: list[int]) -> None:
-        """Step ``arms`` (one thread's share). A common step (the grip shut and staying shut)
-        is ``frame_skip`` physics steps and the arm state written into its observation row;
-        any other step, or a common one that ends the swing or meets a blow-up, is finished by
-        the single env's own code (:meth:`ThrowArmEnv._finish_step`)."""
-        applied, arrives, common, clipped = (
-            self._applied,
-            self._arrives,
-            self._common,
-            self._clipped,
-        )
-        swing_end = self._max_swing_time - 1e-9
+        """Step ``arms`` by the single env's own code (one thread's share): the physics
+        (:meth:`ThrowArmPhysics.actuate_transmitted`) and :meth:`ThrowArmEnv._finish_step`, for
+        a step that is not the common one or a common one that ends the swing or meets a
+        blow-up (then taken again from the state before it)."""
+        applied, arrives, clipped = self._applied, self._arrives, self._clipped
+        swings = self._swings
         for i in arms:
-            env = self.envs[i]
+            env = self._envs[i]
             physics = env.physics
+            swings.sync(i)
             time_before = physics.time
             held = not physics.released
             torque = applied[i]
-            if common[i]:
-                physics.step(torque, physics.frame_skip)
-                if (
-                    not physics.was_reset(time_before)
-                    and physics.state_is_finite()
-                    and physics.time < swing_end
-                ):
-                    physics.arm_state(self._obs[i])
-                    continue
-            else:
-                physics.actuate_transmitted(torque, arrives[i])
+            physics.actuate_transmitted(torque, arrives[i])
             episode = env._current_episode()
             self._pay_peaks(i, episode)
             # The single env reports its last sound observation after a blow-up: the vector
@@ -375,6 +382,7 @@ class ThrowArmVectorEnv(VectorEnv):
             )
             self._qd[i] = physics.joint_state()[1]
             self._free[i] = physics.releasing
+            swings.load(i)
 
     def _pay_peaks(self, i: int, episode: Episode) -> None:
         """Add arm ``i``'s common steps' peak torques and smallest elbow angle to its episode
@@ -397,7 +405,7 @@ class ThrowArmVectorEnv(VectorEnv):
             "reward_success": np.zeros(n),
             "reward_no_release": np.zeros(n),
             "released": np.zeros(n, dtype=bool),
-            "sim_time": np.array([env.physics.time for env in self.envs]),
+            "sim_time": self._swings.states[:, _STATE_TIME].copy(),
         }
         infos: dict[str, Any] = {}
         for key in _STEP_KEYS:
@@ -406,8 +414,10 @@ class ThrowArmVectorEnv(VectorEnv):
         return infos
 
     def _reset_arm(self, i: int, seed: int | None, options: dict[str, Any]) -> dict[str, Any]:
-        env = self.envs[i]
+        env = self._envs[i]
+        self._swings.sync(i)
         obs, info = env.reset(seed=seed, options=options or None)
+        self._swings.load(i)
         physics = env.physics
         bus = physics.bus
         self._qd[i] = physics.joint_state()[1]
@@ -478,9 +488,12 @@ def check_autoreset_mode(mode: Any, supported: AutoresetMode, env: str) -> None:
 
 def check_own_actuation(env_class: type[ThrowArmEnv], physics: ThrowArmPhysics) -> None:
     """Refuse an env whose step, actuation or servo bus is its own: the vector env runs the
-    bus and the physics steps itself (``ServoBus.delayed``, ``noisy``, :func:`clip_torques`,
-    ``ThrowArmPhysics.actuate_transmitted``), so an override of ``ThrowArmEnv.step``,
-    ``ThrowArmPhysics.actuate`` or ``ServoBus.transmit`` would be skipped.
+    bus and the physics steps itself (``ServoBus.delayed``, ``noisy``, :func:`clip_torques`;
+    ``mujoco.rollout`` for a held step, ``ThrowArmPhysics.actuate_transmitted`` for the rest),
+    so an override of ``ThrowArmEnv.step``, ``ThrowArmPhysics.actuate``,
+    ``ThrowArmPhysics.actuate_transmitted`` or ``ServoBus.transmit`` would be skipped, and so
+    would a physics ``step`` other than the two whose held steps are plain ``mj_step`` calls
+    (``ThrowArmPhysics.step``, ``BasketPhysics.step``).
 
     Raises:
         ConfigError: naming the class and the method.
@@ -488,6 +501,7 @@ def check_own_actuation(env_class: type[ThrowArmEnv], physics: ThrowArmPhysics) 
     for owner, base, name in (
         (env_class, ThrowArmEnv, "step"),
         (type(physics), ThrowArmPhysics, "actuate"),
+        (type(physics), ThrowArmPhysics, "actuate_transmitted"),
         (type(physics.bus), ServoBus, "transmit"),
     ):
         if getattr(owner, name) is not getattr(base, name):
@@ -496,6 +510,12 @@ def check_own_actuation(env_class: type[ThrowArmEnv], physics: ThrowArmPhysics) 
                 "env does not call (it runs the servo bus and the physics steps itself): use "
                 "gymnasium's SyncVectorEnv for it"
             )
+    if type(physics).step not in _HELD_STEPS:
+        raise ConfigError(
+            f"{type(physics).__name__} overrides ThrowArmPhysics.step, which the native vector "
+            "env does not call while the grip is shut (it steps held swings with "
+            "mujoco.rollout): use gymnasium's SyncVectorEnv for it"
+        )
 
 
 def _positive_int(name: str, value: Any) -> int:

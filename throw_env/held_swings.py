@@ -1,0 +1,215 @@
+"""Many arms' held swings stepped by one call: ``mujoco.rollout`` in C, outside Python's GIL.
+
+The native vector env's common step (the grip shut and staying shut) is ``frame_skip`` physics
+steps at a constant joint torque, then the observation's arm state. :class:`HeldSwings` takes
+that step for many arms at once:
+
+- the arms' physics states live in one array, ``(num_arms, nstate)``, MuJoCo's
+  ``mjSTATE_FULLPHYSICS`` (time, qpos, qvel, ...);
+- ``mujoco.rollout`` steps them from there, each arm with its own model (its own robot), on
+  its own thread pool, without the GIL and without a Python call per arm;
+- the arm state (joint angles and speeds, the hand's position and velocity) is computed from
+  the new states for all arms at once in NumPy.
+
+An arm's own ``MjData`` lags the array while its swing is stepped here; :meth:`HeldSwings.sync`
+writes the state back (with the kinematics its queries read), and the vector env calls it
+before any of the arm's own code reads its data.
+
+**What is exact.** ``mujoco.rollout`` starts each call's constraint solver cold, and so does
+``ThrowArmPhysics.actuate_transmitted`` for every control step, so the states are the single
+env's to the bit. The hand's position and velocity are the forward kinematics of the model's
+planar chain (shoulder, elbow, hand site) and ``v = J qd`` written out for two hinges; they
+equal MuJoCo's (``mj_kinematics``, ``mj_jacSite``) to about 1e-16 m and m/s, not to the bit
+(MuJoCo composes quaternions, NumPy adds the two angles). Nothing in an episode is computed
+from them: the reward, the release and the flight read the physics state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from throw_env.errors import ConfigError
+from throw_env.physics import ARM_JOINTS, HAND_SITE, LINK_BODIES, ThrowArmPhysics
+
+#: The physics state rollout starts from and returns.
+STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+#: What rollout sets before each physics step: the joint torques, and the grip's weld and the
+#: mocap bodies as the arm's data has them (rollout would otherwise reset the mocap bodies to
+#: the model's and leave the equality constraints as its scratch data has them).
+CONTROL_SPEC = (
+    mujoco.mjtState.mjSTATE_CTRL
+    | mujoco.mjtState.mjSTATE_EQ_ACTIVE
+    | mujoco.mjtState.mjSTATE_MOCAP_POS
+    | mujoco.mjtState.mjSTATE_MOCAP_QUAT
+)
+#: The planar chain's joint axis (both hinges, ``docs/design.md``): a positive angle lifts the
+#: hand, ``(x, z) -> (x cos q - z sin q, x sin q + z cos q)``.
+_AXIS = (0.0, -1.0, 0.0)
+
+
+class HeldSwings:
+    """The held control steps of ``physics`` (one per arm), stepped together.
+
+    Args:
+        physics: the arms' physics, each with its own model and data; the models must have the
+            same sizes (one scene, different robots).
+        num_threads: rollout's threads (1: the calling thread).
+
+    Attributes:
+        states: ``(num_arms, nstate)``, each arm's physics state (``STATE_SPEC``): current for
+            every arm between steps (its data may lag it: :attr:`stale`).
+        stale: ``(num_arms,)``, whether the arm's data lags :attr:`states`.
+    """
+
+    def __init__(self, physics: Sequence[ThrowArmPhysics], num_threads: int):
+        self._physics = list(physics)
+        first = self._physics[0]
+        model = first.model
+        n = len(self._physics)
+        self._models = [p.model for p in self._physics]
+        self.frame_skip = first.frame_skip
+        self._timestep = float(model.opt.timestep)
+        self.states = np.zeros((n, mujoco.mj_stateSize(model, STATE_SPEC)))
+        self.stale = np.zeros(n, dtype=bool)
+        # One control row per arm (torques, weld, mocap), repeated for each physics step.
+        self._controls = np.zeros((n, mujoco.mj_stateSize(model, CONTROL_SPEC)))
+        self._nu = model.nu
+        self._pool = rollout.Rollout(nthread=num_threads if num_threads > 1 else 0)
+        self._scratch = [mujoco.MjData(model) for _ in range(num_threads)]
+        # Where the arm's angles and speeds are in a state row: time, then qpos, then qvel.
+        q1, q2 = (int(i) for i in first._arm_qpos)
+        w1, w2 = (int(i) for i in first._arm_dofs)
+        self._q = [1 + q1, 1 + q2]
+        self._w = [1 + model.nq + w1, 1 + model.nq + w2]
+        ball = first._ball_dof
+        self._checked = self._w + [1 + model.nq + ball, 1 + model.nq + ball + 2]
+        self._chain = np.array([chain_of(p.model) for p in self._physics])  # (n, 3, 2), m
+
+    # --- Per arm, at its own events -----------------------------------------------------------
+
+    def load(self, i: int) -> None:
+        """Take arm ``i``'s state, controls and chain from its data and model (after a reset or
+        a step of its own code)."""
+        physics = self._physics[i]
+        m, d = physics.model, physics.data
+        mujoco.mj_getState(m, d, self.states[i], STATE_SPEC)
+        mujoco.mj_getState(m, d, self._controls[i], CONTROL_SPEC)
+        self._chain[i] = chain_of(m)
+        self.stale[i] = False
+
+    def sync(self, i: int) -> None:
+        """Write arm ``i``'s state and last torques into its data, with the kinematics its
+        queries read, if its data lags."""
+        if not self.stale[i]:
+            return
+        physics = self._physics[i]
+        d = physics.data
+        mujoco.mj_setState(physics.model, d, self.states[i], STATE_SPEC)
+        d.ctrl[:] = self._controls[i, : self._nu]
+        physics.update_kinematics()
+        self.stale[i] = False
+
+    def sync_all(self) -> None:
+        for i in np.flatnonzero(self.stale).tolist():
+            self.sync(i)
+
+    # --- All at once --------------------------------------------------------------------------
+
+    def step(
+        self, arms: np.ndarray, torques: np.ndarray, swing_end: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One held control step of ``arms``: ``frame_skip`` physics steps at joint torques
+        ``torques`` ``(len(arms), 2)`` (N m), by one ``mujoco.rollout`` call.
+
+        An arm's step is kept (its state row replaced, its data then stale) only if it is a
+        common one: time advanced by the whole control step (MuJoCo did not reset a blown-up
+        state), the arm's and the ball's speeds are finite and the swing has not reached
+        ``swing_end`` (s). Any other arm's state is left as it was, for its own code to take
+        the step again and handle what happened.
+
+        Returns:
+            ``(kept, arm_state)``: ``(len(arms),)`` bool, and ``(len(arms), 8)``
+            ``(q_shoulder, q_elbow, qd_shoulder, qd_elbow, hand_x, hand_z, hand_vx, hand_vz)``
+            (rad, rad/s, m, m/s) after the step (rows of arms not kept are not meaningful).
+        """
+        controls = self._controls[arms]
+        controls[:, : self._nu] = torques
+        start = self.states[arms]
+        out = np.empty((len(arms), self.frame_skip, self.states.shape[1]))
+        self._pool.rollout(
+            [self._models[i] for i in arms.tolist()],
+            self._scratch,
+            start,
+            np.repeat(controls[:, None, :], self.frame_skip, axis=1),
+            control_spec=CONTROL_SPEC,
+            nstep=self.frame_skip,
+            state=out,
+        )
+        end = out[:, -1]
+        advanced = end[:, 0] >= start[:, 0] + (self.frame_skip - 0.5) * self._timestep
+        kept = advanced & np.isfinite(end[:, self._checked]).all(axis=1) & (end[:, 0] < swing_end)
+        mine = arms[kept]
+        self.states[mine] = end[kept]
+        self._controls[mine] = controls[kept]
+        self.stale[mine] = True
+        return kept, arm_state(end[:, self._q], end[:, self._w], self._chain[arms])
+
+    def close(self) -> None:
+        self._pool.close()
+
+
+def chain_of(model: mujoco.MjModel) -> np.ndarray:
+    """The planar chain the hand's kinematics need, ``(3, 2)`` (x, z), m: the shoulder's world
+    position, the elbow's in the upper arm's frame and the hand site's in the forearm's.
+
+    Raises:
+        ConfigError: if the arm is not that chain (two hinges about ``(0, -1, 0)`` at their
+            bodies' origins, no body rotation, the upper arm on the world, the site on the
+            forearm).
+    """
+    upper, fore = (model.body(name) for name in LINK_BODIES)
+    site = model.site(HAND_SITE)
+    problems = []
+    if upper.parentid[0] != 0 or fore.parentid[0] != upper.id or site.bodyid[0] != fore.id:
+        problems.append("the bodies are not world > upper arm > forearm > hand site")
+    for name in ARM_JOINTS:
+        joint = model.joint(name)
+        if not (np.allclose(joint.axis, _AXIS) and np.allclose(joint.pos, 0.0)):
+            problems.append(f"joint {name!r} is not a hinge about {_AXIS} at its body's origin")
+    for body in (upper, fore):
+        if not np.allclose(body.quat, (1.0, 0.0, 0.0, 0.0)):
+            problems.append(f"body {body.name!r} is rotated ({body.quat.tolist()})")
+    if problems:
+        raise ConfigError(
+            "the native vector env's batched kinematics needs the planar arm of "
+            f"throw_env/assets/arm.xml: {'; '.join(problems)}"
+        )
+    return np.array([upper.pos[[0, 2]], fore.pos[[0, 2]], site.pos[[0, 2]]], dtype=float)
+
+
+def arm_state(q: np.ndarray, qd: np.ndarray, chain: np.ndarray) -> np.ndarray:
+    """The observation's arm part for many arms, ``(n, 8)``: ``q``, ``qd`` ``(n, 2)`` (rad,
+    rad/s), then the hand's position ``p`` and velocity ``v = J qd`` (m, m/s) from the chain
+    ``(n, 3, 2)`` (:func:`chain_of`):
+
+        elbow = shoulder + R(q1) e,    p = elbow + R(q1 + q2) h,
+        v = qd1 * perp(p - shoulder) + qd2 * perp(p - elbow),    perp(x, z) = (-z, x),
+
+    with ``R(q) (x, z) = (x cos q - z sin q, x sin q + z cos q)`` (rotation about -y).
+    """
+    shoulder, e, h = chain[:, 0], chain[:, 1], chain[:, 2]
+    a1 = q[:, 0]
+    a2 = a1 + q[:, 1]
+    c1, s1, c2, s2 = np.cos(a1), np.sin(a1), np.cos(a2), np.sin(a2)
+    elbow_x = shoulder[:, 0] + (e[:, 0] * c1 - e[:, 1] * s1)
+    elbow_z = shoulder[:, 1] + (e[:, 0] * s1 + e[:, 1] * c1)
+    hand_x = elbow_x + (h[:, 0] * c2 - h[:, 1] * s2)
+    hand_z = elbow_z + (h[:, 0] * s2 + h[:, 1] * c2)
+    w1, w2 = qd[:, 0], qd[:, 1]
+    vx = -w1 * (hand_z - shoulder[:, 1]) - w2 * (hand_z - elbow_z)
+    vz = w1 * (hand_x - shoulder[:, 0]) + w2 * (hand_x - elbow_x)
+    return np.column_stack((q, qd, hand_x, hand_z, vx, vz))
