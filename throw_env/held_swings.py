@@ -87,18 +87,19 @@ class HeldSwings:
         self._w = [1 + model.nq + w1, 1 + model.nq + w2]
         ball = first._ball_dof
         self._checked = self._w + [1 + model.nq + ball, 1 + model.nq + ball + 2]
+        # Read once: a robot's perturbation changes masses, inertias, joints and drag, never
+        # where a body or the hand site is (throw_env.perturbations.apply).
         self._chain = np.array([chain_of(p.model) for p in self._physics])  # (n, 3, 2), m
 
     # --- Per arm, at its own events -----------------------------------------------------------
 
     def load(self, i: int) -> None:
-        """Take arm ``i``'s state, controls and chain from its data and model (after a reset or
-        a step of its own code)."""
+        """Take arm ``i``'s state and controls from its data (after a reset or a step of its
+        own code)."""
         physics = self._physics[i]
         m, d = physics.model, physics.data
         mujoco.mj_getState(m, d, self.states[i], STATE_SPEC)
         mujoco.mj_getState(m, d, self._controls[i], CONTROL_SPEC)
-        self._chain[i] = chain_of(m)
         self.stale[i] = False
 
     def sync(self, i: int) -> None:
@@ -140,14 +141,17 @@ class HeldSwings:
         controls[:, : self._nu] = torques
         start = self.states[arms]
         out = np.empty((len(arms), self.frame_skip, self.states.shape[1]))
+        # Every array is made here with rollout's shapes, so its checks are skipped (they cost
+        # about 0.6 ms a call for 64 models).
         self._pool.rollout(
             [self._models[i] for i in arms.tolist()],
             self._scratch,
             start,
             np.repeat(controls[:, None, :], self.frame_skip, axis=1),
-            control_spec=CONTROL_SPEC,
+            control_spec=int(CONTROL_SPEC),
             nstep=self.frame_skip,
             state=out,
+            skip_checks=True,
         )
         end = out[:, -1]
         advanced = end[:, 0] >= start[:, 0] + (self.frame_skip - 0.5) * self._timestep
