@@ -33,7 +33,7 @@ def _make(env_id: str, num_envs: int, **kwargs: Any) -> ThrowArmVectorEnv:
     return vec
 
 
-def _roll(vec: Any, policy: AnalyticThrowPolicy, seed: int, steps: int) -> dict[str, list]:
+def _roll(vec: Any, policy: Any, seed: int, steps: int) -> dict[str, list]:
     """``steps`` vector steps with the baseline (autoresets included), everything recorded."""
     obs, _ = vec.reset(seed=seed)
     log: dict[str, list] = {"obs": [obs], "actions": [], "rewards": [], "ends": [], "infos": []}
@@ -99,6 +99,32 @@ def test_each_arm_is_the_single_env_with_its_seed_across_autoresets(
     vec.close()
     resets = [_replay_arm(env_id, kwargs, log, i, seed=7) for i in range(4)]
     assert min(resets) >= 1  # every arm went through an autoreset
+
+
+class _NeverRelease:
+    """Random torques, the grip never opened: every swing runs to its time-out."""
+
+    def __init__(self, seed: int):
+        self.rng = np.random.default_rng(seed)
+
+    def predict(self, obs: np.ndarray) -> tuple[np.ndarray, None]:
+        actions = self.rng.uniform(-1.0, 1.0, (len(obs), 3))
+        actions[:, 2] = -1.0
+        return actions, None
+
+
+def test_a_swing_that_times_out_is_the_single_envs() -> None:
+    """The held step that reaches the swing's time limit is not the common one: the arm's own
+    code takes it again from the state before it (throw_env.held_swings). Every arm's
+    episode, through its time-out and the autoreset after it, is the single env's."""
+    kwargs: dict[str, Any] = {"preset": "realistic"}
+    vec = _make("ThrowArm-v0", 3, **kwargs)
+    log = _roll(vec, _NeverRelease(4), seed=11, steps=vec.envs[0].horizon + 3)
+    vec.close()
+    assert all(log["ends"][-4])  # all three swings ended at the horizon, together
+    assert not any(log["infos"][-4]["released"])
+    resets = [_replay_arm("ThrowArm-v0", kwargs, log, i, seed=11) for i in range(3)]
+    assert resets == [1, 1, 1]
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
