@@ -127,6 +127,35 @@ def test_a_swing_that_times_out_is_the_single_envs() -> None:
     assert resets == [1, 1, 1]
 
 
+def test_a_release_beside_the_rim_is_the_single_envs() -> None:
+    """The basket's first free physics step chooses between one step and substeps from the
+    contact list its data holds (ContactStepper.near). After held steps taken by rollout, the
+    arm's data must hold the contacts the single env's last physics step left: here the grip
+    opens at the start of a control step (nominal: no release delay) with the ball within the
+    rim's contact gap, and the throw (its touches, landing and reward) is the single env's."""
+    options = {"basket_distance": 0.25}
+    vec = _make("ThrowArmBasket-v0", 2)
+    single = gym.make("ThrowArmBasket-v0").unwrapped
+    vec.reset(seed=3, options=options)
+    obs, _ = single.reset(seed=3, options=options)
+    target = np.array([0.12, 0.0])  # a PD swing that brings the held ball beside the rim
+    released_near = False
+    for _ in range(200):
+        q, qd = obs[0:2], obs[2:4]
+        near = single.physics._stepper.near(single.data)
+        action = np.array([*np.clip(0.6 * (target - q) - 0.08 * qd, -1, 1), 1.0 if near else -1.0])
+        released_near |= near
+        _, rewards, terminated, truncated, infos = vec.step(np.stack([action, [0.0, 0.0, -1.0]]))
+        obs, reward, end, cut, info = single.step(action)
+        if end or cut:
+            break
+    vec.close()
+    assert released_near and (terminated[0] or truncated[0])
+    assert rewards[0] == reward
+    assert infos["touches"][0] == info["touches"] and any(t[1] == "rim" for t in info["touches"])
+    np.testing.assert_array_equal(infos["landing_point"][0], info["landing_point"])
+
+
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_the_batched_baseline_throws_as_the_single_baseline(env_id: str) -> None:
     """The baseline's batched path (NumPy over the arms) against its one-env path, each on its

@@ -12,16 +12,24 @@ that step for many arms at once:
   the new states for all arms at once in NumPy.
 
 An arm's own ``MjData`` lags the array while its swing is stepped here; :meth:`HeldSwings.sync`
-writes the state back (with the kinematics its queries read), and the vector env calls it
-before any of the arm's own code reads its data.
+writes the state back, and the vector env calls it before any of the arm's own code reads its
+data. Besides the state, the arm's code reads what a physics step leaves in the data: the
+kinematics (its queries) and the contact list (the basket's :class:`ContactStepper` chooses
+between one step and substeps by it). ``sync`` takes the last physics step again from the state
+before it, for those, then writes the state rollout reached.
 
 **What is exact.** ``mujoco.rollout`` starts each call's constraint solver cold, and so does
 ``ThrowArmPhysics.actuate_transmitted`` for every control step, so the states are the single
 env's to the bit. The hand's position and velocity are the forward kinematics of the model's
 planar chain (shoulder, elbow, hand site) and ``v = J qd`` written out for two hinges; they
 equal MuJoCo's (``mj_kinematics``, ``mj_jacSite``) to about 1e-16 m and m/s, not to the bit
-(MuJoCo composes quaternions, NumPy adds the two angles). Nothing in an episode is computed
-from them: the reward, the release and the flight read the physics state.
+(both compose the two rotations, in different operations). Nothing in an episode is computed
+from them: the reward, the release and the flight read the physics state. The contact list
+``sync`` leaves is that of the last physics step taken again from a cold solver (rollout's own
+warm start there is not returned), so its contacts' positions agree to about 1e-16 m and the
+set of touching geoms, which is all the basket reads, is the same.
+
+(:class:`ContactStepper`: ``throw_env.contacts.ContactStepper``.)
 """
 
 from __future__ import annotations
@@ -58,6 +66,8 @@ class HeldSwings:
         physics: the arms' physics, each with its own model and data; the models must have the
             same sizes (one scene, different robots).
         num_threads: rollout's threads (1: the calling thread).
+        kinematics: whether :meth:`step` will be used, so the arms' chains are read (and a
+            model that is not the planar arm refused) now.
 
     Attributes:
         states: ``(num_arms, nstate)``, each arm's physics state (``STATE_SPEC``): current for
@@ -65,7 +75,7 @@ class HeldSwings:
         stale: ``(num_arms,)``, whether the arm's data lags :attr:`states`.
     """
 
-    def __init__(self, physics: Sequence[ThrowArmPhysics], num_threads: int):
+    def __init__(self, physics: Sequence[ThrowArmPhysics], num_threads: int, kinematics: bool):
         self._physics = list(physics)
         first = self._physics[0]
         model = first.model
@@ -75,6 +85,9 @@ class HeldSwings:
         self._timestep = float(model.opt.timestep)
         self.states = np.zeros((n, mujoco.mj_stateSize(model, STATE_SPEC)))
         self.stale = np.zeros(n, dtype=bool)
+        # Each arm's state one physics step before :attr:`states`, for sync to take that step
+        # again (the contacts it leaves).
+        self._before_last = np.zeros_like(self.states)
         # One control row per arm (torques, weld, mocap), repeated for each physics step.
         self._controls = np.zeros((n, mujoco.mj_stateSize(model, CONTROL_SPEC)))
         self._nu = model.nu
@@ -89,7 +102,11 @@ class HeldSwings:
         self._checked = self._w + [1 + model.nq + ball, 1 + model.nq + ball + 2]
         # Read once: a robot's perturbation changes masses, inertias, joints and drag, never
         # where a body or the hand site is (throw_env.perturbations.apply).
-        self._chain = np.array([chain_of(p.model) for p in self._physics])  # (n, 3, 2), m
+        self._chain = (
+            np.array([chain_of(p.model) for p in self._physics])  # (n, 3, 2), m
+            if kinematics
+            else np.zeros((n, 3, 2))
+        )
 
     # --- Per arm, at its own events -----------------------------------------------------------
 
@@ -103,14 +120,18 @@ class HeldSwings:
         self.stale[i] = False
 
     def sync(self, i: int) -> None:
-        """Write arm ``i``'s state and last torques into its data, with the kinematics its
-        queries read, if its data lags."""
+        """If arm ``i``'s data lags: take its last physics step again (for the contact list a
+        step leaves), then write the state rollout reached and the last torques into its data,
+        with the kinematics its queries read."""
         if not self.stale[i]:
             return
         physics = self._physics[i]
-        d = physics.data
-        mujoco.mj_setState(physics.model, d, self.states[i], STATE_SPEC)
+        m, d = physics.model, physics.data
         d.ctrl[:] = self._controls[i, : self._nu]
+        mujoco.mj_setState(m, d, self._before_last[i], STATE_SPEC)
+        d.qacc_warmstart[:] = 0.0
+        mujoco.mj_step(m, d)
+        mujoco.mj_setState(m, d, self.states[i], STATE_SPEC)
         physics.update_kinematics()
         self.stale[i] = False
 
@@ -157,6 +178,7 @@ class HeldSwings:
         advanced = end[:, 0] >= start[:, 0] + (self.frame_skip - 0.5) * self._timestep
         kept = advanced & np.isfinite(end[:, self._checked]).all(axis=1) & (end[:, 0] < swing_end)
         mine = arms[kept]
+        self._before_last[mine] = (out[:, -2] if self.frame_skip > 1 else start)[kept]
         self.states[mine] = end[kept]
         self._controls[mine] = controls[kept]
         self.stale[mine] = True
@@ -200,15 +222,18 @@ def arm_state(q: np.ndarray, qd: np.ndarray, chain: np.ndarray) -> np.ndarray:
     rad/s), then the hand's position ``p`` and velocity ``v = J qd`` (m, m/s) from the chain
     ``(n, 3, 2)`` (:func:`chain_of`):
 
-        elbow = shoulder + R(q1) e,    p = elbow + R(q1 + q2) h,
+        elbow = shoulder + R(q1) e,    p = elbow + R(q1) R(q2) h,
         v = qd1 * perp(p - shoulder) + qd2 * perp(p - elbow),    perp(x, z) = (-z, x),
 
-    with ``R(q) (x, z) = (x cos q - z sin q, x sin q + z cos q)`` (rotation about -y).
+    with ``R(q) (x, z) = (x cos q - z sin q, x sin q + z cos q)`` (rotation about -y). The
+    forearm's rotation is composed from the two joints' (angle addition), as MuJoCo composes
+    them, not taken from ``q1 + q2``: at large angles (an arm spinning up to a blow-up) the
+    sum would lose digits the composition keeps.
     """
     shoulder, e, h = chain[:, 0], chain[:, 1], chain[:, 2]
-    a1 = q[:, 0]
-    a2 = a1 + q[:, 1]
-    c1, s1, c2, s2 = np.cos(a1), np.sin(a1), np.cos(a2), np.sin(a2)
+    c1, s1 = np.cos(q[:, 0]), np.sin(q[:, 0])
+    ce, se = np.cos(q[:, 1]), np.sin(q[:, 1])
+    c2, s2 = c1 * ce - s1 * se, s1 * ce + c1 * se
     elbow_x = shoulder[:, 0] + (e[:, 0] * c1 - e[:, 1] * s1)
     elbow_z = shoulder[:, 1] + (e[:, 0] * s1 + e[:, 1] * c1)
     hand_x = elbow_x + (h[:, 0] * c2 - h[:, 1] * s2)

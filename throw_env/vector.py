@@ -149,12 +149,12 @@ class ThrowArmVectorEnv(VectorEnv):
             )
         self.num_threads = num_threads
         self._pool = ThreadPoolExecutor(num_threads) if num_threads > 1 else None
-        self._swings = HeldSwings([env.physics for env in self._envs], num_threads)
         self._chunks = [list(c) for c in np.array_split(np.arange(self.num_envs), num_threads)]
         self._batched = all(
             getattr(env_class, name) is getattr(ThrowArmEnv, name) for name in _BATCHED_METHODS
         )
         check_own_actuation(env_class, first.physics)
+        self._swings = HeldSwings([env.physics for env in self._envs], num_threads, self._batched)
         n = self.num_envs
         self._torque_limit = np.array([env._torque_limit for env in self._envs])  # (n, 2), N m
         self._ctrl_cost_weight = first._ctrl_cost_weight
@@ -493,7 +493,10 @@ def check_own_actuation(env_class: type[ThrowArmEnv], physics: ThrowArmPhysics) 
     so an override of ``ThrowArmEnv.step``, ``ThrowArmPhysics.actuate``,
     ``ThrowArmPhysics.actuate_transmitted`` or ``ServoBus.transmit`` would be skipped, and so
     would a physics ``step`` other than the two whose held steps are plain ``mj_step`` calls
-    (``ThrowArmPhysics.step``, ``BasketPhysics.step``).
+    (``ThrowArmPhysics.step``, ``BasketPhysics.step``). A held step also computes the
+    observation's arm state and the blow-up checks itself (``throw_env.held_swings``), so
+    ``ThrowArmPhysics.arm_state``, ``state_is_finite`` and ``was_reset`` must be the base
+    class's too.
 
     Raises:
         ConfigError: naming the class and the method.
@@ -502,12 +505,16 @@ def check_own_actuation(env_class: type[ThrowArmEnv], physics: ThrowArmPhysics) 
         (env_class, ThrowArmEnv, "step"),
         (type(physics), ThrowArmPhysics, "actuate"),
         (type(physics), ThrowArmPhysics, "actuate_transmitted"),
+        (type(physics), ThrowArmPhysics, "arm_state"),
+        (type(physics), ThrowArmPhysics, "state_is_finite"),
+        (type(physics), ThrowArmPhysics, "was_reset"),
         (type(physics.bus), ServoBus, "transmit"),
     ):
         if getattr(owner, name) is not getattr(base, name):
             raise ConfigError(
                 f"{owner.__name__} overrides {base.__name__}.{name}, which the native vector "
-                "env does not call (it runs the servo bus and the physics steps itself): use "
+                "env does not call (it runs the servo bus, the physics steps and a held step's "
+                "observation itself): use "
                 "gymnasium's SyncVectorEnv for it"
             )
     if type(physics).step not in _HELD_STEPS:
