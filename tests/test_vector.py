@@ -135,7 +135,7 @@ def test_a_release_beside_the_rim_is_the_single_envs() -> None:
     rim's contact gap, and the throw (its touches, landing and reward) is the single env's."""
     options = {"basket_distance": 0.25}
     vec = _make("ThrowArmBasket-v0", 2)
-    single = gym.make("ThrowArmBasket-v0").unwrapped
+    single: Any = gym.make("ThrowArmBasket-v0").unwrapped
     vec.reset(seed=3, options=options)
     obs, _ = single.reset(seed=3, options=options)
     target = np.array([0.12, 0.0])  # a PD swing that brings the held ball beside the rim
@@ -265,8 +265,18 @@ def test_an_env_with_its_own_actuation_is_refused_and_an_ended_arm_is_not_steppe
 
     with pytest.raises(ConfigError, match="OwnPhysics overrides ThrowArmPhysics.actuate"):
         ThrowArmVectorEnv(2, OwnEnv)
+
+    class OwnArmState(ThrowArmPhysics):  # an observation the held steps would not compute
+        def arm_state(self, out: np.ndarray) -> None:
+            super().arm_state(out)
+
+    class OwnArmStateEnv(ThrowArmEnv):
+        _physics_class = OwnArmState
+
     with pytest.raises(ConfigError, match="OwnStep overrides ThrowArmPhysics.step"):
         ThrowArmVectorEnv(2, OwnStepEnv)
+    with pytest.raises(ConfigError, match="OwnArmState overrides ThrowArmPhysics.arm_state"):
+        ThrowArmVectorEnv(2, OwnArmStateEnv)
     vec = _make("ThrowArm-v0", 2)
     policy = AnalyticThrowPolicy(vec)
     obs, _ = vec.reset(seed=0)
