@@ -24,6 +24,10 @@ gym.register_envs(throw_env)
 ENV_IDS = ("ThrowArm-v0", "ThrowArmBasket-v0")
 #: Info entries compared as arrays; the rest (dicts, lists, flights) by their own equality.
 _SKIP = {"flight", "perturbation", "touches"}
+#: Info entries a wrapper of gym.make adds, not the env: RL Zoo's gym patch (``rl_zoo3``,
+#: imported by other tests in the same process) replaces Gymnasium's TimeLimit with one that
+#: writes ``TimeLimit.truncated`` at the step limit.
+_WRAPPER_KEYS = {"TimeLimit.truncated"}
 
 
 def _make(env_id: str, num_envs: int, **kwargs: Any) -> ThrowArmVectorEnv:
@@ -72,6 +76,8 @@ def _replay_arm(
             assert (terminated or truncated) == log["ends"][k][i], (i, k)
             infos = log["infos"][k]
             for key, value in info.items():
+                if key in _WRAPPER_KEYS:
+                    continue
                 assert infos[f"_{key}"][i], (key, i, k)
                 if key in _SKIP:
                     continue
