@@ -133,6 +133,33 @@ def test_a_swing_that_times_out_is_the_single_envs() -> None:
     assert resets == [1, 1, 1]
 
 
+@pytest.mark.parametrize("num_threads", [1, 2])
+def test_an_arm_that_blows_up_is_the_single_envs(num_threads: int) -> None:
+    """A held step that blows up is not the common one: the arm's own code takes it again from
+    the state before it and ends the episode as the single env does (truncated, unstable),
+    while the other arms swing on. Arm 1's joints get a negative damping mid-swing, in its live
+    model and in the single env's alike."""
+    vec = _make("ThrowArm-v0", 3, preset="hard", num_threads=num_threads)
+    single: Any = gym.make("ThrowArm-v0", preset="hard")
+    policy = AnalyticThrowPolicy(vec.envs[0])
+    obs, _ = vec.reset(seed=5)
+    obs_1, _ = single.reset(seed=6)
+    for k in range(40):
+        if k == 3:  # past the start, so the blow-up meets a held step of the rollout
+            for model in (vec.envs[1].model, single.unwrapped.model):
+                model.dof_damping[list(single.unwrapped.physics.arm_dofs)] = -80.0
+        actions, _ = policy.predict(obs)
+        obs, rewards, terminated, truncated, infos = vec.step(actions)
+        obs_1, reward, end, cut, info = single.step(actions[1])
+        assert_same_obs(obs[1], obs_1, msg=f"step {k}")
+        assert rewards[1] == reward and (terminated[1], truncated[1]) == (end, cut)
+        if end or cut:
+            break
+    vec.close()
+    assert cut and info["unstable"] and infos["unstable"][1]
+    assert not (terminated[0] or truncated[0] or terminated[2] or truncated[2])
+
+
 def test_a_release_beside_the_rim_is_the_single_envs() -> None:
     """The basket's first free physics step chooses between one step and substeps from the
     contact list its data holds (ContactStepper.near). After held steps taken by rollout, the
