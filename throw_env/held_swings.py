@@ -54,6 +54,8 @@ CONTROL_SPEC = (
     | mujoco.mjtState.mjSTATE_MOCAP_POS
     | mujoco.mjtState.mjSTATE_MOCAP_QUAT
 )
+#: Where a state row holds the time (``mjSTATE_FULLPHYSICS`` starts with it).
+_TIME = 0
 #: The planar chain's joint axis (both hinges, ``docs/design.md``): a positive angle lifts the
 #: hand, ``(x, z) -> (x cos q - z sin q, x sin q + z cos q)``.
 _AXIS = (0.0, -1.0, 0.0)
@@ -82,7 +84,7 @@ class HeldSwings:
         n = len(self._physics)
         self._models = [p.model for p in self._physics]
         self.frame_skip = first.frame_skip
-        self._timestep = float(model.opt.timestep)
+        self._least_advance = first.least_control_advance  # s (ThrowArmPhysics.was_reset)
         self.states = np.zeros((n, mujoco.mj_stateSize(model, STATE_SPEC)))
         self.stale = np.zeros(n, dtype=bool)
         # Each arm's state one physics step before :attr:`states`, for sync to take that step
@@ -93,13 +95,12 @@ class HeldSwings:
         self._nu = model.nu
         self._pool = rollout.Rollout(nthread=num_threads if num_threads > 1 else 0)
         self._scratch = [mujoco.MjData(model) for _ in range(num_threads)]
-        # Where the arm's angles and speeds are in a state row: time, then qpos, then qvel.
-        q1, q2 = (int(i) for i in first._arm_qpos)
-        w1, w2 = (int(i) for i in first._arm_dofs)
-        self._q = [1 + q1, 1 + q2]
-        self._w = [1 + model.nq + w1, 1 + model.nq + w2]
-        ball = first._ball_dof
-        self._checked = self._w + [1 + model.nq + ball, 1 + model.nq + ball + 2]
+        # Where the arm's angles and speeds, and the speeds a blow-up check reads
+        # (ThrowArmPhysics.state_is_finite), are in a state row: time, then qpos, then qvel.
+        qvel = 1 + model.nq
+        self._q = [1 + int(i) for i in first._arm_qpos]
+        self._w = [qvel + dof for dof in first.arm_dofs]
+        self._checked = [qvel + dof for dof in first.checked_dofs]
         # Read once: a robot's perturbation changes masses, inertias, joints and drag, never
         # where a body or the hand site is (throw_env.perturbations.apply).
         self._chain = (
@@ -134,6 +135,11 @@ class HeldSwings:
         mujoco.mj_setState(m, d, self.states[i], STATE_SPEC)
         physics.update_kinematics()
         self.stale[i] = False
+
+    @property
+    def times(self) -> np.ndarray:
+        """``(num_arms,)``, each arm's simulation time, s (a view of :attr:`states`)."""
+        return self.states[:, _TIME]
 
     def sync_all(self) -> None:
         for i in np.flatnonzero(self.stale).tolist():
@@ -175,8 +181,10 @@ class HeldSwings:
             skip_checks=True,
         )
         end = out[:, -1]
-        advanced = end[:, 0] >= start[:, 0] + (self.frame_skip - 0.5) * self._timestep
-        kept = advanced & np.isfinite(end[:, self._checked]).all(axis=1) & (end[:, 0] < swing_end)
+        advanced = end[:, _TIME] >= start[:, _TIME] + self._least_advance
+        kept = (
+            advanced & np.isfinite(end[:, self._checked]).all(axis=1) & (end[:, _TIME] < swing_end)
+        )
         mine = arms[kept]
         self._before_last[mine] = (out[:, -2] if self.frame_skip > 1 else start)[kept]
         self.states[mine] = end[kept]

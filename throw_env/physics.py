@@ -149,6 +149,17 @@ class ThrowArmPhysics:
         self._warmstart = data.qacc_warmstart
         self._q1, self._q2 = (int(i) for i in self._arm_qpos)
         self._w1, self._w2 = (int(i) for i in self._arm_dofs)
+        #: The speeds a blow-up check reads (:meth:`state_is_finite`): the arm's two joints and
+        #: the ball's x and z.
+        self.checked_dofs: tuple[int, int, int, int] = (
+            self._w1,
+            self._w2,
+            self._ball_dof,
+            self._ball_dof + 2,
+        )
+        #: s: a control step that advanced time by less than this met a blown-up state, which
+        #: MuJoCo reset to time 0 (:meth:`was_reset`).
+        self.least_control_advance = (self.frame_skip - 0.5) * self._timestep
         self.ball_before_step = (0.0, 0.0, 0.0, 0.0)
         self.last_step_duration = self.control_dt
         self._path_t: list[float] = []
@@ -407,13 +418,13 @@ class ThrowArmPhysics:
         """Whether MuJoCo reset a blown-up state since ``time_before``: it restarts time at 0
         (with a warning) when it meets a NaN, infinite or huge state, so time then advanced by
         less than one control step."""
-        return self.data.time < time_before + (self.frame_skip - 0.5) * self._timestep
+        return self.data.time < time_before + self.least_control_advance
 
     def state_is_finite(self) -> bool:
         """Whether the arm's and the ball's speeds are finite after the last step (MuJoCo finds a
         blow-up in the last physics step of a control step only at the next one)."""
-        v, j = self._qvel.item, self._ball_dof
-        return math.isfinite(v(self._w1) + v(self._w2) + v(j) + v(j + 2))
+        v, (a, b, c, d) = self._qvel.item, self.checked_dofs
+        return math.isfinite(v(a) + v(b) + v(c) + v(d))
 
     # --- The flight -------------------------------------------------------------------------
 

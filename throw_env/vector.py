@@ -61,7 +61,6 @@ from throw_env.throw_arm_v0 import _OBS, ACTION_NAMES, Episode, ThrowArmEnv
 
 _QD = slice(_OBS["qd_shoulder"], _OBS["qd_elbow"] + 1)  # adjacent (ThrowArmPhysics.arm_state)
 _Q_ELBOW = _OBS["q_elbow"]
-_STATE_TIME = 0  # a physics state row starts with the time (mjSTATE_FULLPHYSICS)
 
 #: What a single env's ``step`` returns: ``(obs, reward, terminated, truncated, info)``.
 StepResult = tuple[np.ndarray, float, bool, bool, dict[str, Any]]
@@ -293,7 +292,7 @@ class ThrowArmVectorEnv(VectorEnv):
         self._min_elbow[common] = np.minimum(self._min_elbow[common], obs[common, _Q_ELBOW])
         obs[common, _OBS["target_x"]] = self._targets[common, 0]
         obs[common, _OBS["target_z"]] = self._targets[common, 1]
-        obs[common, _OBS["time"]] = self._swings.states[common, _STATE_TIME]
+        obs[common, _OBS["time"]] = self._swings.times[common]
         obs[common, _OBS["released"]] = 0.0
         obs[common] = np.clip(obs[common], self._obs_low, self._obs_high)
         for i in by_own_code:
@@ -405,7 +404,7 @@ class ThrowArmVectorEnv(VectorEnv):
             "reward_success": np.zeros(n),
             "reward_no_release": np.zeros(n),
             "released": np.zeros(n, dtype=bool),
-            "sim_time": self._swings.states[:, _STATE_TIME].copy(),
+            "sim_time": self._swings.times.copy(),
         }
         infos: dict[str, Any] = {}
         for key in _STEP_KEYS:
