@@ -138,26 +138,39 @@ class BallFlight:
         kv = 8.0 * math.pi * self.viscosity * r**3 / self.inertia
         g = self.g
 
-        def f(vx: float, vz: float, w: float) -> tuple[float, float, float]:
-            speed = math.sqrt(vx * vx + vz * vz)
-            ax = -kd * speed * vx - ks * vx + kl * w * vz
-            az = -g - kd * speed * vz - ks * vz - kl * w * vx
-            return ax, az, -kw * abs(w) * w - kv * w
-
+        # The right-hand side, written out at each of RK4's four stages (a call and a tuple per
+        # stage cost as much as the arithmetic): the acceleration and spin decay at (u, v, s),
+        #   ax = -kd |v| vx - ks vx + kl w vz,  az = -g - kd |v| vz - ks vz - kl w vx,
+        #   dw/dt = -kw |w| w - kv w.
         h, t = STEP, 0.0
         for _ in range(int(MAX_FLIGHT_TIME / h)):
             if points is not None:
                 points.append((x, z))
-            a1 = f(vx, vz, w)
-            a2 = f(vx + 0.5 * h * a1[0], vz + 0.5 * h * a1[1], w + 0.5 * h * a1[2])
-            a3 = f(vx + 0.5 * h * a2[0], vz + 0.5 * h * a2[1], w + 0.5 * h * a2[2])
-            a4 = f(vx + h * a3[0], vz + h * a3[1], w + h * a3[2])
+            speed = math.sqrt(vx * vx + vz * vz)
+            a1x = -kd * speed * vx - ks * vx + kl * w * vz
+            a1z = -g - kd * speed * vz - ks * vz - kl * w * vx
+            a1w = -kw * abs(w) * w - kv * w
+            ux, uz, uw = vx + 0.5 * h * a1x, vz + 0.5 * h * a1z, w + 0.5 * h * a1w
+            speed = math.sqrt(ux * ux + uz * uz)
+            a2x = -kd * speed * ux - ks * ux + kl * uw * uz
+            a2z = -g - kd * speed * uz - ks * uz - kl * uw * ux
+            a2w = -kw * abs(uw) * uw - kv * uw
+            ux, uz, uw = vx + 0.5 * h * a2x, vz + 0.5 * h * a2z, w + 0.5 * h * a2w
+            speed = math.sqrt(ux * ux + uz * uz)
+            a3x = -kd * speed * ux - ks * ux + kl * uw * uz
+            a3z = -g - kd * speed * uz - ks * uz - kl * uw * ux
+            a3w = -kw * abs(uw) * uw - kv * uw
+            ux, uz, uw = vx + h * a3x, vz + h * a3z, w + h * a3w
+            speed = math.sqrt(ux * ux + uz * uz)
+            a4x = -kd * speed * ux - ks * ux + kl * uw * uz
+            a4z = -g - kd * speed * uz - ks * uz - kl * uw * ux
+            a4w = -kw * abs(uw) * uw - kv * uw
             # dx/dt = v at the stages v, v + h/2 a1, v + h/2 a2, v + h a3, with RK4's weights
-            x1 = x + h / 6.0 * (6.0 * vx + h * (a1[0] + a2[0] + a3[0]))
-            z1 = z + h / 6.0 * (6.0 * vz + h * (a1[1] + a2[1] + a3[1]))
-            vx1 = vx + h / 6.0 * (a1[0] + 2 * a2[0] + 2 * a3[0] + a4[0])
-            vz1 = vz + h / 6.0 * (a1[1] + 2 * a2[1] + 2 * a3[1] + a4[1])
-            w = w + h / 6.0 * (a1[2] + 2 * a2[2] + 2 * a3[2] + a4[2])
+            x1 = x + h / 6.0 * (6.0 * vx + h * (a1x + a2x + a3x))
+            z1 = z + h / 6.0 * (6.0 * vz + h * (a1z + a2z + a3z))
+            vx1 = vx + h / 6.0 * (a1x + 2 * a2x + 2 * a3x + a4x)
+            vz1 = vz + h / 6.0 * (a1z + 2 * a2z + 2 * a3z + a4z)
+            w = w + h / 6.0 * (a1w + 2 * a2w + 2 * a3w + a4w)
             if vz1 < 0.0 and z1 < height <= z:
                 # cubic Hermite between the two states, solved for the height by bisection
                 s = ballistics.hermite_root(z, vz, z1, vz1, h, height)

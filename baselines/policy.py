@@ -417,16 +417,17 @@ class AnalyticThrowPolicy:
         observation's time to the bit; and the plan's reference at each, ``(K, 3, 2)``: what
         :meth:`_act` would evaluate (``qdd_d`` read ``feedforward_lead`` of a step ahead),
         computed at once."""
-        t, times = 0.0, []
-        for _ in range(int(plan.trajectory.end_time / self.dt) + 2):
-            times.append(t)
-            for _ in range(self._frame_skip):
-                t += self._timestep
-        traj = plan.trajectory
-        q, qd, _ = traj.sample(np.array(times))
-        lead = self.feedforward_lead * self.dt
-        _, _, qdd = traj.sample(np.array([t + lead for t in times]))
-        return np.array(times), np.stack([q, qd, qdd], axis=1)
+        steps = int(plan.trajectory.end_time / self.dt) + 2
+        # The clock's additions, one physics timestep at a time: a cumulative sum adds in
+        # order, as MuJoCo's clock does, so every control step's time is its to the bit.
+        clock = np.cumsum(np.full(steps * self._frame_skip, self._timestep))
+        times = np.concatenate(([0.0], clock[self._frame_skip - 1 :: self._frame_skip]))[:steps]
+        # One evaluation of the plan at the times and at the times a lead ahead (elementwise,
+        # so each value is what its own evaluation gives).
+        q, qd, qdd = plan.trajectory.sample(
+            np.concatenate((times, times + self.feedforward_lead * self.dt))
+        )
+        return times, np.stack([q[:steps], qd[:steps], qdd[steps:]], axis=1)
 
     def _episode_for(self, k: int, obs: np.ndarray, start: bool) -> EpisodeState:
         """The episode of env ``k``: a new plan at an episode's first observation (time 0, or

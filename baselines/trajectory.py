@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import bisect
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -31,7 +32,7 @@ class Knot:
 
 
 def quintic_coefficients(
-    duration: float,
+    duration: float | npt.ArrayLike,
     q0: npt.ArrayLike,
     qd0: npt.ArrayLike,
     qdd0: npt.ArrayLike,
@@ -41,8 +42,22 @@ def quintic_coefficients(
 ) -> np.ndarray:
     """Coefficients ``c`` (shape ``(6, n)``, or ``(6,)`` for scalar ends) of
     ``q(s) = sum_k c_k s^k``, ``s in [0, T]``, that meet position, velocity and acceleration at
-    both ends (the standard quintic of Craig, ch. 7)."""
-    T = float(duration)
+    both ends (the standard quintic of Craig, ch. 7).
+
+    Several segments at once: ``duration`` an array that broadcasts against the ends (``(S, 1)``
+    durations against ``(S, n)`` ends gives ``(6, S, n)``), each segment's coefficients the
+    same to the bit as its own call's (the powers of ``T`` are taken per segment, as for one)."""
+    T3: float | np.ndarray
+    T4: float | np.ndarray
+    T5: float | np.ndarray
+    if np.ndim(duration) == 0:
+        T: float | np.ndarray = float(np.asarray(duration))
+        T3, T4, T5 = (T**k for k in (3, 4, 5))
+    else:
+        T = np.asarray(duration, dtype=float)
+        T3, T4, T5 = (
+            np.array([t**k for t in T.ravel().tolist()]).reshape(T.shape) for k in (3, 4, 5)
+        )
     q0, qd0, qdd0, q1, qd1, qdd1 = (
         np.asarray(v, dtype=float) for v in (q0, qd0, qdd0, q1, qd1, qdd1)
     )
@@ -50,10 +65,10 @@ def quintic_coefficients(
     h = q1 - q0 - qd0 * T - qdd0 * T * T / 2.0
     dv = qd1 - qd0 - qdd0 * T
     da = qdd1 - qdd0
-    c3 = (20.0 * h - 8.0 * dv * T + da * T * T) / (2.0 * T**3)
-    c4 = (-30.0 * h + 14.0 * dv * T - 2.0 * da * T * T) / (2.0 * T**4)
-    c5 = (12.0 * h - 6.0 * dv * T + da * T * T) / (2.0 * T**5)
-    return np.stack([c0, c1, c2, c3, c4, c5])
+    c3 = (20.0 * h - 8.0 * dv * T + da * T * T) / (2.0 * T3)
+    c4 = (-30.0 * h + 14.0 * dv * T - 2.0 * da * T * T) / (2.0 * T4)
+    c5 = (12.0 * h - 6.0 * dv * T + da * T * T) / (2.0 * T5)
+    return np.stack(np.broadcast_arrays(c0, c1, c2, c3, c4, c5))
 
 
 class PiecewiseQuintic:
@@ -72,25 +87,34 @@ class PiecewiseQuintic:
         for a, b in zip(knots, knots[1:], strict=False):
             if not b.t > a.t:
                 raise ValueError(f"knot times must increase: {a.t} then {b.t}")
-        for k in knots:
-            if not all(np.all(np.isfinite(v)) for v in (k.q, k.qd, k.qdd)) or not math.isfinite(
-                k.t
-            ):
-                raise ValueError(
-                    f"knot at t = {k.t} is not finite: q={k.q}, qd={k.qd}, qdd={k.qdd}"
-                )
+        values = [np.concatenate([np.ravel(v) for v in (k.q, k.qd, k.qdd, k.t)]) for k in knots]
+        if not np.all(np.isfinite(np.concatenate(values))):
+            k = next(
+                k
+                for k in knots
+                if not (np.all(np.isfinite((k.q, k.qd, k.qdd))) and math.isfinite(k.t))
+            )
+            raise ValueError(f"knot at t = {k.t} is not finite: q={k.q}, qd={k.qd}, qdd={k.qdd}")
         self.knots = list(knots)
         self._times = np.array([k.t for k in knots])
-        self._coeffs = [
-            quintic_coefficients(b.t - a.t, a.q, a.qd, a.qdd, b.q, b.qd, b.qdd)
-            for a, b in zip(knots, knots[1:], strict=False)
-        ]
-        # Per segment, per joint: the six coefficients as floats.
-        self._coeff_lists = [
-            [tuple(map(float, c[:, j])) for j in range(c.shape[1])] for c in self._coeffs
-        ]
-        self._time_list = [float(t) for t in self._times]
-        self._coeff_array = np.stack(self._coeffs)  # (segments, 6, joints)
+        # Every segment's quintic at once: (6, segments, joints), then segment first.
+        start = {f: np.array([getattr(k, f) for k in knots[:-1]]) for f in ("q", "qd", "qdd")}
+        end = {f: np.array([getattr(k, f) for k in knots[1:]]) for f in ("q", "qd", "qdd")}
+        durations = np.array([[b.t - a.t] for a, b in zip(knots, knots[1:], strict=False)])
+        coeffs = quintic_coefficients(
+            durations, start["q"], start["qd"], start["qdd"], end["q"], end["qd"], end["qdd"]
+        )
+        self._coeff_array = np.ascontiguousarray(np.moveaxis(coeffs, 0, 1))  # (segments, 6, joints)
+        self._coeffs = list(self._coeff_array)
+
+    @functools.cached_property
+    def _coeff_lists(self) -> list[list[tuple[float, ...]]]:
+        """Per segment, per joint: the six coefficients as floats (:meth:`evaluate`'s)."""
+        return [[tuple(map(float, c[:, j])) for j in range(c.shape[1])] for c in self._coeffs]
+
+    @functools.cached_property
+    def _time_list(self) -> list[float]:
+        return [float(t) for t in self._times]
 
     @property
     def start_time(self) -> float:

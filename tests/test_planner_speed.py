@@ -1,12 +1,16 @@
 """The planner's fast paths return the plans of the straightforward formulas they replace: the
 release search over every configuration and angle at once (with hopeless configurations
-skipped), the vectorised trajectory sampling and the vectorised inverse dynamics."""
+skipped), the vectorised trajectory sampling and the vectorised inverse dynamics, a trajectory's
+segments built at once, the ball's flight written out, and the policy's table of references."""
+
+import math
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import throw_env
+from baselines import flight
 from baselines.dynamics import inverse_dynamics_batch, inverse_dynamics_terms
 from baselines.planning import (
     ReleaseCorrection,
@@ -15,6 +19,9 @@ from baselines.planning import (
     physics_of,
     projectile_speed,
 )
+from baselines.policy import _TIME, AnalyticThrowPolicy
+from baselines.trajectory import quintic_coefficients
+from throw_env import ballistics
 
 gym.register_envs(throw_env)
 
@@ -105,3 +112,101 @@ def test_vectorised_sampling_and_inverse_dynamics_equal_the_scalar_forms():
         [inverse_dynamics_terms(planner.params, *q[k], *qd[k], *qdd[k]) for k in range(len(q))]
     )
     np.testing.assert_allclose(tau, scalar, rtol=1e-13, atol=1e-13)
+
+
+def test_the_segments_quintics_at_once_equal_each_segments_own():
+    env = throw_env.ThrowArmEnv()
+    planner = ThrowPlanner.from_env(env)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        target = np.array([rng.uniform(0.2, 0.4), rng.uniform(0.05, 0.3)])
+        traj = planner.plan(target, physics_of(env).home_q + rng.uniform(-0.02, 0.02, 2)).trajectory
+        knots = traj.knots
+        for c, a, b in zip(traj._coeff_array, knots, knots[1:], strict=False):
+            own = quintic_coefficients(b.t - a.t, a.q, a.qd, a.qdd, b.q, b.qd, b.qdd)
+            assert c.tobytes() == own.tobytes()
+        # and one joint's segment on its own (scalar ends), as a late joint's swing is built
+        a, b = knots[1], knots[2]
+        for j in range(2):
+            own = quintic_coefficients(
+                b.t - a.t, a.q[j], a.qd[j], a.qdd[j], b.q[j], b.qd[j], b.qdd[j]
+            )
+            assert traj._coeff_array[1, :, j].tobytes() == own.tobytes()
+
+
+def _reference_crossing(ball, position, velocity, spin, height):
+    """BallFlight.crossing as first written: RK4 over a right-hand side function."""
+    m, r = ball.mass, ball.radius
+    area, volume = math.pi * r * r, 4.0 / 3.0 * math.pi * r**3
+    kd = ball.density * ball.blunt_drag * area / m
+    ks = 6.0 * math.pi * ball.viscosity * r / m
+    kl = (ball.magnus - 0.5) * ball.density * volume / m
+    kw = ball.density * ball.angular_drag * (8.0 * math.pi / 15.0) * r**5 / ball.inertia
+    kv = 8.0 * math.pi * ball.viscosity * r**3 / ball.inertia
+
+    def f(vx, vz, w):
+        speed = math.sqrt(vx * vx + vz * vz)
+        ax = -kd * speed * vx - ks * vx + kl * w * vz
+        az = -ball.g - kd * speed * vz - ks * vz - kl * w * vx
+        return ax, az, -kw * abs(w) * w - kv * w
+
+    (x, z), (vx, vz), w = position, velocity, spin
+    h, t = flight.STEP, 0.0
+    for _ in range(int(flight.MAX_FLIGHT_TIME / h)):
+        a1 = f(vx, vz, w)
+        a2 = f(vx + 0.5 * h * a1[0], vz + 0.5 * h * a1[1], w + 0.5 * h * a1[2])
+        a3 = f(vx + 0.5 * h * a2[0], vz + 0.5 * h * a2[1], w + 0.5 * h * a2[2])
+        a4 = f(vx + h * a3[0], vz + h * a3[1], w + h * a3[2])
+        x1 = x + h / 6.0 * (6.0 * vx + h * (a1[0] + a2[0] + a3[0]))
+        z1 = z + h / 6.0 * (6.0 * vz + h * (a1[1] + a2[1] + a3[1]))
+        vx1 = vx + h / 6.0 * (a1[0] + 2 * a2[0] + 2 * a3[0] + a4[0])
+        vz1 = vz + h / 6.0 * (a1[1] + 2 * a2[1] + 2 * a3[1] + a4[1])
+        w = w + h / 6.0 * (a1[2] + 2 * a2[2] + 2 * a3[2] + a4[2])
+        if vz1 < 0.0 and z1 < height <= z:
+            s = ballistics.hermite_root(z, vz, z1, vz1, h, height)
+            xs = ballistics.hermite(x, vx, x1, vx1, h, s)
+            return xs, t + s * h, (vx + s * (vx1 - vx), vz + s * (vz1 - vz))
+        x, z, vx, vz, t = x1, z1, vx1, vz1, t + h
+    return None
+
+
+def test_the_written_out_flight_is_the_rk4_of_its_right_hand_side():
+    ball = flight.BallFlight.from_mjmodel(throw_env.ThrowArmBasketEnv().physics.nominal_model)
+    assert not ball.in_vacuum
+    rng = np.random.default_rng(4)
+    landed = 0
+    for _ in range(40):
+        args = (
+            (rng.uniform(-0.1, 0.3), rng.uniform(0.1, 0.5)),
+            (rng.uniform(0.5, 4.0), rng.uniform(-1.0, 4.0)),
+            rng.uniform(-60.0, 60.0),
+            rng.uniform(0.0, 0.6),
+        )
+        fast = ball.crossing(*args)
+        assert fast == _reference_crossing(ball, *args)
+        landed += fast is not None
+    assert landed > 20
+
+
+def test_the_policys_reference_table_is_the_env_clocks_and_the_plans():
+    env = throw_env.ThrowArmEnv()
+    policy = AnalyticThrowPolicy(env)
+    obs, _ = env.reset(seed=5)
+    episode = policy.start_episode(obs)
+    # the clock as the env's advances: frame_skip additions of the timestep per control step
+    physics = env.physics
+    t, lead = 0.0, policy.feedforward_lead * policy.dt
+    for k, time in enumerate(episode.reference_times.tolist()):
+        assert time == t
+        q, qd, _ = episode.plan.trajectory.evaluate(t)
+        _, _, qdd = episode.plan.trajectory.evaluate(t + lead)
+        assert episode.reference_table[k].tolist() == [q, qd, qdd]
+        for _ in range(physics.frame_skip):
+            t += float(physics.model.opt.timestep)
+    # and they are the times the env's observations show, to the bit
+    for k in range(1, len(episode.reference_times)):
+        obs, _, terminated, truncated, _ = env.step(policy(obs))
+        if terminated or truncated:
+            break
+        assert obs[_TIME] == episode.reference_times[k]
+    assert k > 100 and (terminated or truncated)
