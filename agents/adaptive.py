@@ -52,6 +52,7 @@ on top of the classical update's action.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from collections.abc import Sequence
@@ -99,6 +100,22 @@ def sensitivities(
 
     timing = (at(plan.release_time + dt) - at(plan.release_time - dt)) / (2 * dt)
     return speed, timing
+
+
+@dataclasses.dataclass(frozen=True)
+class PastThrow:
+    """One past throw of a match as the classical update reads it: its target (m), the
+    sensitivities ``s`` (m) and ``t`` (m/s) of its landing there (:func:`sensitivities`), its
+    speed change ``sigma`` and release shift ``tau`` (s) as applied, and its landing offset
+    along x (m, landing minus target)."""
+
+    target_x: float
+    target_z: float
+    s: float
+    t: float
+    sigma: float
+    tau: float
+    offset: float
 
 
 class NewtonAdaptivePolicy:
@@ -188,25 +205,47 @@ class NewtonAdaptivePolicy:
         Raises:
             ValueError: for an observation of the wrong length or with a non-finite entry.
         """
-        obs = self._check_observation(obs)
         rows, ys = [], []
+        for throw in self.landed_throws(obs):
+            rows.append((throw.s, throw.t))
+            ys.append(throw.s * throw.sigma + throw.t * throw.tau - throw.offset)
+        if not rows:
+            return np.zeros(2)
+        a, y = np.array(rows), np.array(ys)
+        return np.linalg.solve(a.T @ a + self.regularisation, a.T @ y)
+
+    def landed_throws(self, obs: np.ndarray) -> list[PastThrow]:
+        """The match's past throws in one observation that came down through their target's
+        height, last first, each with its sensitivities and its correction as applied.
+
+        Raises:
+            ValueError: for an observation of the wrong length or with a non-finite entry.
+        """
+        obs = self._check_observation(obs)
+        out = []
         i = self._index
         for j in range(self.history):
             start = self._n_context + j * self._n_entry
             entry = obs[start : start + self._n_entry]
             if entry[i["landed"]] < 0.5:
                 continue  # not thrown yet, or it never came down through the target's height
-            s, t = self.sensitivity(float(entry[i["target_x"]]), float(entry[i["target_z"]]))
-            sigma = float(entry[i["speed"]]) * self.max_speed_change
-            # the shift as applied, in whole control steps
-            tau = release_shift(float(entry[i["time"]]) * self.max_time_change, self.control_dt)
-            offset = float(entry[i["offset_x_cm"]]) / OFFSET_SCALE  # m
-            rows.append((s, t))
-            ys.append(s * sigma + t * tau - offset)
-        if not rows:
-            return np.zeros(2)
-        a, y = np.array(rows), np.array(ys)
-        return np.linalg.solve(a.T @ a + self.regularisation, a.T @ y)
+            target_x, target_z = float(entry[i["target_x"]]), float(entry[i["target_z"]])
+            s, t = self.sensitivity(target_x, target_z)
+            out.append(
+                PastThrow(
+                    target_x=target_x,
+                    target_z=target_z,
+                    s=s,
+                    t=t,
+                    sigma=float(entry[i["speed"]]) * self.max_speed_change,
+                    # the shift as applied, in whole control steps
+                    tau=release_shift(
+                        float(entry[i["time"]]) * self.max_time_change, self.control_dt
+                    ),
+                    offset=float(entry[i["offset_x_cm"]]) / OFFSET_SCALE,
+                )
+            )
+        return out
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """The action ``(3,)`` for one match observation (:meth:`estimate`'s errors)."""

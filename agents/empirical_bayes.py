@@ -1,0 +1,514 @@
+"""An empirical-Bayes adaptive update for matches: the classical update's sensitivities, with the
+prior over robots learned from training robots instead of set by hand
+(``python scripts/empirical_bayes.py``; docs/results/empirical-bayes.md).
+
+Model. Throw ``k`` of a match by one robot, to target ``(x_k, z_k)`` with the speed change
+``sigma_k`` applied, lands ``o_k`` (m, along x) from its target. With ``S_k`` and ``T_k`` the
+classical update's analytic sensitivities of the landing at that target
+(:func:`agents.adaptive.sensitivities`: per unit speed change, per second of later release),
+
+    r_k = o_k - g S_k sigma_k = phi_k^T theta + eps_k,    eps_k ~ N(0, s^2),
+    phi_k = (S_k, T_k, 1, x_k - x_c, z_k - z_c),
+
+``(x_c, z_c)`` the centre of the target box. ``theta`` is the robot's own: a speed loss and a
+late release the sensitivities carry, and a bias that moves with the target. ``g`` is how the
+landing answers a speed change (1 if the analytic model were right). Over the training robots
+of one preset ``c``, ``theta ~ N(mu_c, Sigma_c)``; the prior over a robot is the mixture of the
+training presets' with weights their shares of the training robots.
+
+Fit, per training preset, from training matches whose later throws carry random speed changes:
+- ``g_c``: least squares of the offsets on ``S sigma`` within robots (each robot's own ``phi``
+  columns projected out, so its bias does not enter);
+- ``mu_c``, ``Sigma_c``, ``s_c``: expectation-maximisation of the marginal likelihood of the
+  residuals ``r`` (``theta`` Gaussian per robot).
+
+Policy. After throws ``1 .. k-1``, each component's posterior mean ``m_c`` of ``theta`` and its
+evidence (the marginal likelihood of the match's residuals) give weights ``w_c``; the next
+throw's speed change zeroes the predicted offset at the new target,
+
+    sigma = -(sum_c w_c phi^T m_c) / (S sum_c w_c g_c),
+
+clipped to the action box. The release angle and time are left as planned: the fitted response
+to a release shift is about twice what ``T`` says, and a shift comes in whole 4 ms control
+steps, so correcting it made throws worse when this was designed (on the tuning matches). The
+first throw is the static baseline's: the mean over training robots is no better a first guess
+there (their biases are skewed).
+
+The design was chosen on the ``tuning`` matches of :data:`agents.sweep.EVAL_SETS`; the report
+judges it on ``test`` as well.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, cast
+
+import gymnasium as gym
+import numpy as np
+
+import agents
+from agents.adaptive import NewtonAdaptivePolicy
+from agents.conditions import MATCH_CONDITIONS
+from agents.files import check_writable, portable_path
+from agents.match_report import iqm
+from agents.reporting import RESULTS_DIR, Provenance, markdown_table, write_atomically
+from agents.sweep import EVAL_SETS, match_env_kwargs
+from throw_env import validation
+from throw_env.errors import ConfigError, settings_check
+
+#: The robots the prior is learned on: the learned match methods' training mixture.
+TRAINING_PRESETS = ("nominal", "realistic", "hard")
+#: Match seeds of training draw ``seed`` start here (well below the evaluation sets' 2e6).
+TRAINING_SEED_STRIDE = 10_000
+#: Half-width of the random speed action of a training match's later throws (action units).
+SPEED_SPREAD = 0.4
+#: The features' names, in order (module docstring).
+FEATURES = ("S", "T", "bias", "target_x", "target_z")
+#: Expectation-maximisation iterations of a component's fit.
+EM_ITERATIONS = 300
+#: Throws per evaluation match, and the later ones the table judges.
+THROWS = 5
+REPORT = "empirical-bayes.md"
+RECORD = "empirical-bayes.json"
+
+
+def target_centre(env: Any) -> tuple[float, float]:
+    """The centre of a match env's target box ``(x_c, z_c)``, m."""
+    (x0, x1), (z0, z1) = env.unwrapped.residual.env.unwrapped.target_ranges
+    return 0.5 * (x0 + x1), 0.5 * (z0 + z1)
+
+
+def features(
+    target: np.ndarray, s: np.ndarray, t: np.ndarray, centre: tuple[float, float]
+) -> np.ndarray:
+    """``phi`` ``(n, 5)`` (:data:`FEATURES`) for targets ``(n, 2)`` (m) with sensitivities
+    ``s`` (m) and ``t`` (m/s), ``(n,)`` each."""
+    target = np.atleast_2d(target)
+    return np.column_stack(
+        (s, t, np.ones(len(target)), target[:, 0] - centre[0], target[:, 1] - centre[1])
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class Throws:
+    """Training throws, one row each: the robot (an index), its preset (an index into
+    :data:`TRAINING_PRESETS`), the target ``(n, 2)`` (m), the sensitivities ``s``, ``t``, the
+    speed change as applied ``sigma``, the landing offset along x (m) and whether it came down
+    through the target's height."""
+
+    robot: np.ndarray
+    preset: np.ndarray
+    target: np.ndarray
+    s: np.ndarray
+    t: np.ndarray
+    sigma: np.ndarray
+    offset: np.ndarray
+    landed: np.ndarray
+
+    def where(self, mask: np.ndarray) -> Throws:
+        return Throws(**{f.name: getattr(self, f.name)[mask] for f in dataclasses.fields(self)})
+
+
+def collect(seed: int, robots: int, throws: int) -> Throws:
+    """Training throws: ``robots`` matches of ``throws`` throws on the training mixture (match
+    ``i`` seeded ``seed * TRAINING_SEED_STRIDE + i``); the first throw of each is the static
+    baseline's, the later ones carry a speed action drawn uniformly in +-:data:`SPEED_SPREAD`
+    (from a generator seeded ``seed``), no angle or time change."""
+    env = gym.make(
+        "ThrowArmMatch-v0", task="throw", preset=TRAINING_PRESETS, throws=throws, base="static"
+    )
+    newton = NewtonAdaptivePolicy(env)
+    rng = np.random.default_rng(seed)
+    rows: list[tuple[float, ...]] = []
+    for i in range(robots):
+        obs, _ = env.reset(seed=seed * TRAINING_SEED_STRIDE + i)
+        preset = TRAINING_PRESETS.index(cast(Any, env.unwrapped).match_preset)
+        for j in range(throws):
+            target = (float(obs[0]), float(obs[1]))
+            speed = 0.0 if j == 0 else rng.uniform(-SPEED_SPREAD, SPEED_SPREAD)
+            obs, _, _, _, info = env.step(np.array([speed, 0.0, 0.0], dtype=np.float32))
+            s, t = newton.sensitivity(*target)
+            landed = info["landed_at"] == "target"
+            offset = float(info["landing_point"][0]) - target[0] if landed else np.nan
+            sigma = info["correction"].speed_scale - 1.0
+            rows.append((i, preset, *target, s, t, sigma, offset, float(landed)))
+    env.close()
+    a = np.array(rows, dtype=float)
+    return Throws(
+        robot=a[:, 0].astype(int),
+        preset=a[:, 1].astype(int),
+        target=a[:, 2:4],
+        s=a[:, 4],
+        t=a[:, 5],
+        sigma=a[:, 6],
+        offset=a[:, 7],
+        landed=a[:, 8] > 0.5,
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class Component:
+    """One training preset's prior (module docstring): its weight, the speed response ``g``,
+    ``theta``'s mean ``(5,)`` and covariance ``(5, 5)``, and the scatter ``s`` (m)."""
+
+    weight: float
+    gain: float
+    mean: np.ndarray
+    cov: np.ndarray
+    scatter: float
+
+    def as_record(self) -> dict[str, Any]:
+        return {
+            "weight": self.weight,
+            "gain": self.gain,
+            "mean": self.mean.tolist(),
+            "cov": self.cov.tolist(),
+            "scatter": self.scatter,
+        }
+
+
+def _by_robot(throws: Throws, x: np.ndarray, y: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    return [(x[throws.robot == r], y[throws.robot == r]) for r in np.unique(throws.robot)]
+
+
+def fit_gain(throws: Throws, phi: np.ndarray) -> float:
+    """``g``: least squares of the offsets on ``S sigma`` with each robot's ``phi`` projected
+    out (``P_i = I - Phi_i Phi_i^+``), so that no robot's own bias enters."""
+    a, b = [], []
+    c = throws.s * throws.sigma
+    for r in np.unique(throws.robot):
+        mine = throws.robot == r
+        p = np.eye(int(mine.sum())) - phi[mine] @ np.linalg.pinv(phi[mine])
+        a.append(p @ c[mine])
+        b.append(p @ throws.offset[mine])
+    a_all, b_all = np.concatenate(a), np.concatenate(b)
+    if not a_all @ a_all > 0.0:
+        raise ValueError(
+            "the training throws cannot tell the speed response: no robot has more landed "
+            f"throws with a speed change than the model's {len(FEATURES)} features"
+        )
+    return float(a_all @ b_all / (a_all @ a_all))
+
+
+def fit_em(
+    groups: Sequence[tuple[np.ndarray, np.ndarray]], iterations: int = EM_ITERATIONS
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(mu, Sigma, s)`` of ``r_i = Phi_i theta_i + eps``, ``theta_i ~ N(mu, Sigma)``,
+    ``eps ~ N(0, s^2 I)``, from the groups ``(Phi_i, r_i)`` of one robot each, by
+    expectation-maximisation from the per-robot least-squares estimates."""
+    p = groups[0][0].shape[1]
+    ridge = 1e-8 * np.eye(p)
+    theta = np.array([np.linalg.solve(x.T @ x + ridge, x.T @ r) for x, r in groups])
+    mu, cov, s2 = theta.mean(axis=0), np.cov(theta.T) + 1e-10 * np.eye(p), 1e-6
+    n = sum(len(r) for _, r in groups)
+    for _ in range(iterations):
+        precision = np.linalg.inv(cov)
+        means, covs, sse = [], [], 0.0
+        for x, r in groups:
+            v = np.linalg.inv(precision + x.T @ x / s2)
+            m = v @ (precision @ mu + x.T @ r / s2)
+            e = r - x @ m
+            sse += float(e @ e + np.trace(x @ v @ x.T))
+            means.append(m)
+            covs.append(v)
+        mu = np.mean(means, axis=0)
+        spread = np.sum([np.outer(m - mu, m - mu) + v for m, v in zip(means, covs, strict=True)], 0)
+        cov = spread / len(means) + 1e-12 * np.eye(p)
+        s2 = sse / n
+    return mu, cov, float(np.sqrt(s2))
+
+
+#: A component needs this many training robots of its preset (a spread needs two).
+MIN_ROBOTS = 2
+
+
+def fit(throws: Throws, centre: tuple[float, float]) -> list[Component]:
+    """One :class:`Component` per training preset with at least :data:`MIN_ROBOTS` robots in
+    ``throws`` (landed throws only), weighted by its share of those robots.
+
+    Raises:
+        ValueError: if no preset has that many robots, or their throws cannot tell the speed
+            response (no robot with more landed throws than the model has features).
+    """
+    throws = throws.where(throws.landed & np.isfinite(throws.offset))
+    counts = [
+        len(np.unique(throws.robot[throws.preset == k])) for k in range(len(TRAINING_PRESETS))
+    ]
+    robots = sum(n for n in counts if n >= MIN_ROBOTS)
+    if robots == 0:
+        raise ValueError(
+            f"training robots per preset {dict(zip(TRAINING_PRESETS, counts, strict=True))}: "
+            f"a prior needs at least {MIN_ROBOTS} robots of one preset with landed throws"
+        )
+    components = []
+    for k in range(len(TRAINING_PRESETS)):
+        mine = throws.where(throws.preset == k)
+        if counts[k] < MIN_ROBOTS:
+            continue
+        phi = features(mine.target, mine.s, mine.t, centre)
+        gain = fit_gain(mine, phi)
+        residual = mine.offset - gain * mine.s * mine.sigma
+        mean, cov, scatter = fit_em(_by_robot(mine, phi, residual))
+        weight = counts[k] / robots
+        components.append(Component(weight, gain, mean, cov, max(scatter, 1e-5)))
+    return components
+
+
+class EmpiricalBayesPolicy(NewtonAdaptivePolicy):
+    """The classical update's reading of a match, with the mixture prior of
+    :func:`fit` (module docstring): it corrects the release speed only.
+
+    Args:
+        env: a ThrowArmMatch-v0 env with ``base="static"`` (as for :class:`NewtonAdaptivePolicy`).
+        components: :func:`fit`'s.
+
+    Raises:
+        ConfigError: for an env that is not such a match, or no components.
+    """
+
+    def __init__(self, env: Any, components: Sequence[Component]) -> None:
+        super().__init__(env)
+        if not components:
+            raise ConfigError("components = []: fit the prior on training throws first")
+        self.components = list(components)
+        self.centre = target_centre(env)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """The action ``(3,)`` for one match observation (the speed entry only)."""
+        past = self.landed_throws(obs)
+        if not past:
+            return np.zeros(3, dtype=np.float32)
+        target = np.asarray(obs[:2], dtype=float)
+        s0, t0 = self.sensitivity(float(target[0]), float(target[1]))
+        phi0 = features(target, np.array([s0]), np.array([t0]), self.centre)[0]
+        phi = features(
+            np.array([(p.target_x, p.target_z) for p in past]),
+            np.array([p.s for p in past]),
+            np.array([p.t for p in past]),
+            self.centre,
+        )
+        log_w, predicted, gains = [], [], []
+        for c in self.components:
+            r = np.array([p.offset - c.gain * p.s * p.sigma for p in past])
+            k = phi @ c.cov @ phi.T + c.scatter**2 * np.eye(len(r))
+            d = r - phi @ c.mean
+            _, log_det = np.linalg.slogdet(k)
+            solved = np.linalg.solve(k, d)
+            log_w.append(np.log(c.weight) - 0.5 * (log_det + d @ solved))
+            predicted.append(phi0 @ (c.mean + c.cov @ phi.T @ solved))
+            gains.append(c.gain)
+        w = np.exp(np.array(log_w) - max(log_w))
+        w /= w.sum()
+        sigma = -float(w @ np.array(predicted)) / (s0 * float(w @ np.array(gains)))
+        return np.array([np.clip(sigma / self.max_speed_change, -1.0, 1.0), 0.0, 0.0], np.float32)
+
+
+# --- The study -------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass
+class EmpiricalBayesConfig:
+    """The empirical-Bayes adaptive update against the static baseline and the classical update,
+    on the sweep's held-out matches (docs/results/empirical-bayes.md)."""
+
+    seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
+    """training draws: each collects its own training robots and fits its own prior"""
+    robots: int = 200
+    """training robots (matches) per draw"""
+    throws: int = 12
+    """throws per training match"""
+    matches: int = 30
+    """evaluation matches per condition and set"""
+    sets: tuple[str, ...] = ("tuning", "test")
+    """sets of evaluation matches (agents.sweep.EVAL_SETS; 5-throw ones)"""
+    out: Path = RESULTS_DIR
+    """output folder: empirical-bayes.md and empirical-bayes.json are written there"""
+
+
+def check_config(config: EmpiricalBayesConfig) -> None:
+    """Refuse a bad setting before anything runs.
+
+    Raises:
+        ConfigError: naming the value: no seed, a negative or repeated seed, ``robots`` below
+            :data:`MIN_ROBOTS`, ``matches`` below 1, ``throws`` below 6 (a robot needs more throws than the model
+            has features), an unknown set or one whose matches are not 5 throws, or an output
+            that cannot be written.
+    """
+    with settings_check():
+        if not config.seeds:
+            raise ConfigError("seeds = (): give at least one training draw")
+        for seed in config.seeds:
+            validation.integer("seed", seed, minimum=0)
+        if len(set(config.seeds)) != len(config.seeds):
+            raise ConfigError(f"seeds = {list(config.seeds)}: a seed is named twice")
+        validation.integer("robots", config.robots, minimum=MIN_ROBOTS)
+        validation.integer("throws", config.throws, minimum=len(FEATURES) + 1)
+        validation.integer("matches", config.matches, minimum=1)
+        fives = [name for name, s in EVAL_SETS.items() if s.throws is None and s.complete]
+        for name in config.sets:
+            validation.choice("set", name, tuple(fives))
+    for name in (REPORT, RECORD):
+        check_writable(Path(config.out) / name, "out")
+
+
+def play(env: Any, policy: Callable[[np.ndarray], np.ndarray], seed: int) -> list[float]:
+    """One match seeded ``seed``: each throw's landing error, m."""
+    obs, _ = env.reset(seed=seed)
+    errors = []
+    for _ in range(THROWS):
+        obs, _, _, _, info = env.step(policy(obs))
+        errors.append(float(info["landing_error"]))
+    return errors
+
+
+def _static(obs: np.ndarray) -> np.ndarray:
+    return np.zeros(3, dtype=np.float32)
+
+
+def run(
+    config: EmpiricalBayesConfig, progress: Callable[[str], None] | None = None
+) -> dict[str, Any]:
+    """Fit a prior per training draw, then play every set's matches with each draw's policy, the
+    static baseline and the classical update: ``{"priors": {seed: [component record]},
+    "errors": {set: {condition: {method: (matches, throws) errors, m}}}}`` (method
+    ``static``, ``newton`` or ``eb<seed>``), and the seconds each part took."""
+    check_config(config)
+    say = progress or (lambda text: None)
+    gym.register_envs(agents)
+    t0 = time.perf_counter()
+    probe = gym.make("ThrowArmMatch-v0", task="throw", base="static")
+    centre = target_centre(probe)
+    probe.close()
+    priors: dict[int, list[Component]] = {}
+    for seed in config.seeds:
+        priors[seed] = fit(collect(seed, config.robots, config.throws), centre)
+        say(f"prior {seed}: fitted ({time.perf_counter() - t0:.0f} s)")
+    fitting = time.perf_counter() - t0
+    errors: dict[str, dict[str, dict[str, list[list[float]]]]] = {}
+    for set_name in config.sets:
+        first = EVAL_SETS[set_name].seed
+        errors[set_name] = {}
+        for condition in MATCH_CONDITIONS:
+            env = gym.make(
+                "ThrowArmMatch-v0", **match_env_kwargs(condition, "throw"), throws=THROWS
+            )
+            players: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+                "static": _static,
+                "newton": NewtonAdaptivePolicy(env),
+                **{f"eb{seed}": EmpiricalBayesPolicy(env, priors[seed]) for seed in config.seeds},
+            }
+            errors[set_name][condition] = {
+                name: [play(env, policy, first + k) for k in range(config.matches)]
+                for name, policy in players.items()
+            }
+            env.close()
+            say(f"{set_name} / {condition} ({time.perf_counter() - t0:.0f} s)")
+    return {
+        "priors": {str(s): [c.as_record() for c in cs] for s, cs in priors.items()},
+        "errors": errors,
+        "seconds": {"fitting": fitting, "all": time.perf_counter() - t0},
+    }
+
+
+def summary(errors: list[list[float]]) -> tuple[float, float]:
+    """Median error (mm) of throw 1 and of throws 2-5 over the matches."""
+    e = np.asarray(errors) * 1000.0
+    return float(np.median(e[:, 0])), float(np.median(e[:, 1:]))
+
+
+def report(results: dict[str, Any], config: EmpiricalBayesConfig, provenance: Provenance) -> str:
+    """The markdown report of :func:`run`'s results."""
+    seeds = [f"eb{s}" for s in config.seeds]
+    lines = [
+        "# An empirical-Bayes adaptive update (a study)",
+        "",
+        provenance.block(),
+        "",
+        f"Training: {len(config.seeds)} draws (seeds {', '.join(map(str, config.seeds))}), each "
+        f"{config.robots} robots of the training mixture ({', '.join(TRAINING_PRESETS)}) x "
+        f"{config.throws} throws, fitted in {results['seconds']['fitting'] / 60:.1f} min in "
+        f"all; the study took {results['seconds']['all'] / 60:.1f} min. The model and the "
+        "policy: `agents/empirical_bayes.py`'s docstring. The policy corrects the release speed "
+        "only; its first throw is the static baseline's.",
+        "",
+        f"Cells: median landing error of throws 2-5 (mm) over {config.matches} matches per "
+        "condition, each method on the same matches (the same robot, targets, start poses and "
+        "per-step noise). The empirical-Bayes column is the IQM over the training draws "
+        "(rliable's interquartile mean; with 5 draws the mean of the middle 3), then each "
+        "draw's own value. No interval is given: the spread of the draws is the spread over "
+        "training data, and the difference between the two sets of matches is how much the "
+        "matches alone move a number.",
+    ]
+    for set_name in config.sets:
+        rows = []
+        for condition, cell in results["errors"][set_name].items():
+            static, newton = summary(cell["static"])[1], summary(cell["newton"])[1]
+            per_seed = np.array([summary(cell[s])[1] for s in seeds])
+            eb = float(iqm(per_seed, axis=0))
+            wins = int(np.sum(per_seed < newton))
+            rows.append(
+                [
+                    condition,
+                    f"{static:.2f}",
+                    f"{newton:.2f}",
+                    f"**{eb:.2f}**" if eb < newton else f"{eb:.2f}",
+                    ", ".join(f"{v:.2f}" for v in per_seed),
+                    f"{wins} of {len(seeds)}",
+                ]
+            )
+        lines += [
+            "",
+            f"## {set_name}: {EVAL_SETS[set_name].about}",
+            "",
+            markdown_table(
+                [
+                    "condition",
+                    "static",
+                    "classical (Newton)",
+                    "empirical Bayes (IQM)",
+                    "per draw",
+                    "draws below Newton",
+                ],
+                rows,
+            ),
+        ]
+    lines += [
+        "",
+        "Conditions are those of `docs/results/match.md`; the training robots are nominal, "
+        "realistic and hard ones, so the others are held out. Throw 1 is the static baseline's "
+        "for every method here.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main(
+    config: EmpiricalBayesConfig,
+    progress: Callable[[str], None] | None = None,
+    argv: Sequence[str] | None = None,
+) -> str:
+    """Run the study, write ``empirical-bayes.md`` and ``empirical-bayes.json`` into
+    ``config.out`` (and no other file) and return the markdown.
+
+    Raises:
+        ConfigError: for a bad setting or an output that cannot be written, before anything
+            runs.
+    """
+    check_config(config)
+    provenance = Provenance.now(argv)
+    results = run(config, progress)
+    text = report(results, config, provenance)
+    record = {
+        "study": "empirical-bayes",
+        "provenance": dataclasses.asdict(provenance),
+        "config": {**dataclasses.asdict(config), "out": portable_path(config.out)},
+        **results,
+    }
+    out = Path(config.out)
+    write_atomically(out / RECORD, json.dumps(record, indent=1))
+    write_atomically(out / REPORT, text)
+    return text

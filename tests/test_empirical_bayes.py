@@ -1,0 +1,168 @@
+"""The empirical-Bayes adaptive update (agents/empirical_bayes.py): its estimators recover a
+known population, its prior fitted on real MuJoCo throws corrects a robot the analytic model
+gets wrong, and the study refuses bad settings and names the command that made its report."""
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from conftest import run_script
+
+import agents
+from agents.empirical_bayes import (
+    FEATURES,
+    RECORD,
+    REPORT,
+    Component,
+    EmpiricalBayesConfig,
+    EmpiricalBayesPolicy,
+    Throws,
+    collect,
+    features,
+    fit,
+    fit_em,
+    fit_gain,
+    main,
+    play,
+    target_centre,
+)
+from agents.sweep import match_env_kwargs
+from throw_env.errors import ConfigError
+
+gym.register_envs(agents)
+CENTRE = (0.375, 0.175)
+
+
+def _population(
+    rng: np.random.Generator, robots: int, throws: int, gain: float, noise: float
+) -> tuple[Throws, np.ndarray, np.ndarray, np.ndarray]:
+    """Synthetic throws of the model itself: theta ~ N(mu, diag(sd^2)) per robot."""
+    mu = np.array([-0.04, 0.01, 0.002, 0.01, -0.005])
+    sd = np.array([0.05, 0.005, 0.002, 0.02, 0.01])
+    n = robots * throws
+    target = np.column_stack((rng.uniform(0.3, 0.45, n), rng.uniform(0.05, 0.3, n)))
+    s, t = rng.uniform(0.3, 0.5, n), rng.uniform(1.0, 2.0, n)
+    sigma = rng.uniform(-0.04, 0.04, n)
+    robot = np.repeat(np.arange(robots), throws)
+    theta = mu + sd * rng.standard_normal((robots, len(FEATURES)))
+    phi = features(target, s, t, CENTRE)
+    offset = gain * s * sigma + np.sum(phi * theta[robot], axis=1) + noise * rng.standard_normal(n)
+    throws_ = Throws(robot, np.zeros(n, int), target, s, t, sigma, offset, np.ones(n, bool))
+    return throws_, phi, mu, sd
+
+
+def test_the_gain_is_found_whatever_each_robots_bias() -> None:
+    throws, phi, _, _ = _population(np.random.default_rng(0), 40, 10, gain=0.9, noise=0.0)
+    assert fit_gain(throws, phi) == pytest.approx(0.9, rel=1e-9)
+
+
+def test_expectation_maximisation_recovers_the_population() -> None:
+    throws, phi, mu, sd = _population(np.random.default_rng(1), 400, 12, gain=1.0, noise=0.001)
+    residual = throws.offset - throws.s * throws.sigma
+    groups = [(phi[throws.robot == r], residual[throws.robot == r]) for r in range(400)]
+    mean, cov, scatter = fit_em(groups, iterations=100)
+    assert scatter == pytest.approx(0.001, rel=0.1)
+    # each mean within three standard errors of the population's (sd / sqrt(robots))
+    np.testing.assert_array_less(np.abs(mean - mu), 3 * sd / np.sqrt(400) + 1e-4)
+    np.testing.assert_allclose(np.sqrt(np.diag(cov)), sd, rtol=0.25)
+
+
+@pytest.fixture(scope="module")
+def prior() -> list[Component]:
+    env = gym.make("ThrowArmMatch-v0", task="throw")
+    centre = target_centre(env)
+    env.close()
+    return fit(collect(seed=7, robots=12, throws=8), centre)
+
+
+def test_a_prior_from_real_throws_has_one_component_per_training_preset(
+    prior: list[Component],
+) -> None:
+    assert len(prior) == 3
+    assert sum(c.weight for c in prior) == pytest.approx(1.0)
+    for c in prior:
+        assert np.all(np.isfinite(c.mean)) and np.all(np.linalg.eigvalsh(c.cov) > 0)
+        assert 0.5 < c.gain < 1.5  # the landing answers a speed change about as modelled
+    nominal = prior[0]
+    assert nominal.scatter < 1e-3  # a nominal robot throws where the model says, to < 1 mm
+
+
+@pytest.fixture(scope="module")
+def damped() -> Iterator[gym.Env]:
+    env = gym.make(
+        "ThrowArmMatch-v0", **match_env_kwargs("held-out: joint damping 0.15 alone", "throw")
+    )
+    yield env
+    env.close()
+
+
+def test_the_policy_corrects_a_robot_that_loses_speed(
+    prior: list[Component], damped: gym.Env
+) -> None:
+    policy = EmpiricalBayesPolicy(damped, prior)
+    obs, _ = damped.reset(seed=11)
+    assert policy(obs).tolist() == [0.0, 0.0, 0.0]  # the first throw is the static baseline's
+    learned, static = [], []
+    for seed in (11, 12):
+        learned += play(damped, policy, seed)[1:]
+        static += play(damped, lambda obs: np.zeros(3, np.float32), seed)[1:]
+    # the damped robot falls short by about a centimetre on every throw; the policy removes
+    # most of it from the second throw on
+    assert np.median(static) > 0.008
+    assert np.median(learned) < 0.5 * np.median(static)
+    obs, _ = damped.reset(seed=11)
+    obs, *_ = damped.step(np.zeros(3, np.float32))
+    action = policy(obs)
+    assert action[0] > 0 and action[1] == 0 and action[2] == 0  # faster, nothing else
+
+
+def test_too_few_training_robots_are_refused_naming_the_counts() -> None:
+    one_each = collect(seed=3, robots=1, throws=6)
+    with pytest.raises(ValueError, match="training robots per preset"):
+        fit(one_each, CENTRE)
+
+
+def test_the_policy_refuses_a_bad_observation_and_no_prior(
+    prior: list[Component], damped: gym.Env
+) -> None:
+    policy = EmpiricalBayesPolicy(damped, prior)
+    with pytest.raises(ValueError, match="shape"):
+        policy(np.zeros(3))
+    with pytest.raises(ConfigError, match="components"):
+        EmpiricalBayesPolicy(damped, [])
+
+
+@pytest.mark.parametrize(
+    "change, named",
+    [
+        ({"seeds": ()}, "seeds"),
+        ({"seeds": (1, 1)}, "named twice"),
+        ({"throws": 5}, "throws"),
+        ({"robots": 1}, "robots"),
+        ({"sets": ("long",)}, "long"),
+    ],
+)
+def test_a_bad_setting_is_refused_naming_it_before_anything_runs(
+    tmp_path: Path, change: dict, named: str
+) -> None:
+    config = EmpiricalBayesConfig(out=tmp_path, **change)
+    with pytest.raises(ConfigError, match=named):
+        main(config)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_script_writes_its_report_and_names_its_command(tmp_path: Path) -> None:
+    args = ["--seeds", "0", "--robots", "8", "--throws", "6", "--matches", "1"]
+    done = run_script("empirical_bayes.py", *args, "--sets", "tuning", "--out", "out", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [RECORD, REPORT]
+    text = (tmp_path / "out" / REPORT).read_text()
+    assert "Made by `python scripts/empirical_bayes.py --seeds 0" in text
+    record = json.loads((tmp_path / "out" / RECORD).read_text())
+    assert record["config"]["out"] == "out"
+    errors = record["errors"]["tuning"]
+    assert set(errors["realistic"]) == {"static", "newton", "eb0"}
+    assert np.asarray(errors["realistic"]["eb0"]).shape == (1, 5)
