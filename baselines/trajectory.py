@@ -15,7 +15,6 @@ from __future__ import annotations
 import bisect
 import dataclasses
 import functools
-import math
 
 import numpy as np
 import numpy.typing as npt
@@ -87,30 +86,26 @@ class PiecewiseQuintic:
         for a, b in zip(knots, knots[1:], strict=False):
             if not b.t > a.t:
                 raise ValueError(f"knot times must increase: {a.t} then {b.t}")
-        values = [np.concatenate([np.ravel(v) for v in (k.q, k.qd, k.qdd, k.t)]) for k in knots]
-        if not np.all(np.isfinite(np.concatenate(values))):
-            k = next(
-                k
-                for k in knots
-                if not (np.all(np.isfinite((k.q, k.qd, k.qdd))) and math.isfinite(k.t))
-            )
-            raise ValueError(f"knot at t = {k.t} is not finite: q={k.q}, qd={k.qd}, qdd={k.qdd}")
+        for k in knots:
+            if not np.isfinite(
+                np.concatenate([np.ravel(v) for v in (k.q, k.qd, k.qdd, k.t)])
+            ).all():
+                raise ValueError(
+                    f"knot at t = {k.t} is not finite: q={k.q}, qd={k.qd}, qdd={k.qdd}"
+                )
         self.knots = list(knots)
         self._times = np.array([k.t for k in knots])
         # Every segment's quintic at once: (6, segments, joints), then segment first.
-        start = {f: np.array([getattr(k, f) for k in knots[:-1]]) for f in ("q", "qd", "qdd")}
-        end = {f: np.array([getattr(k, f) for k in knots[1:]]) for f in ("q", "qd", "qdd")}
-        durations = np.array([[b.t - a.t] for a, b in zip(knots, knots[1:], strict=False)])
+        q, qd, qdd = (np.array([getattr(k, f) for k in knots]) for f in ("q", "qd", "qdd"))
         coeffs = quintic_coefficients(
-            durations, start["q"], start["qd"], start["qdd"], end["q"], end["qd"], end["qdd"]
+            np.diff(self._times)[:, None], q[:-1], qd[:-1], qdd[:-1], q[1:], qd[1:], qdd[1:]
         )
         self._coeff_array = np.ascontiguousarray(np.moveaxis(coeffs, 0, 1))  # (segments, 6, joints)
-        self._coeffs = list(self._coeff_array)
 
     @functools.cached_property
     def _coeff_lists(self) -> list[list[tuple[float, ...]]]:
         """Per segment, per joint: the six coefficients as floats (:meth:`evaluate`'s)."""
-        return [[tuple(map(float, c[:, j])) for j in range(c.shape[1])] for c in self._coeffs]
+        return [[tuple(map(float, c[:, j])) for j in range(c.shape[1])] for c in self._coeff_array]
 
     @functools.cached_property
     def _time_list(self) -> list[float]:
@@ -153,7 +148,7 @@ class PiecewiseQuintic:
         an array of times at once, with the same operations in the same order."""
         t = np.asarray(times, dtype=float)
         knots = self._times
-        seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(self._coeffs) - 1)
+        seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(self._coeff_array) - 1)
         c = self._coeff_array[seg]  # (n, 6, 2)
         s = (t - knots[seg])[:, None]
         c0, c1, c2, c3, c4, c5 = (c[:, i] for i in range(6))
