@@ -78,7 +78,7 @@ RECORD = "empirical-bayes.json"
 
 def target_centre(env: Any) -> tuple[float, float]:
     """The centre of a match env's target box ``(x_c, z_c)``, m."""
-    (x0, x1), (z0, z1) = env.unwrapped.residual.env.unwrapped.target_ranges
+    (x0, x1), (z0, z1) = env.unwrapped.residual.unwrapped.target_ranges
     return 0.5 * (x0 + x1), 0.5 * (z0 + z1)
 
 
@@ -98,7 +98,8 @@ class Throws:
     """Training throws, one row each: the robot (an index), its preset (an index into
     :data:`TRAINING_PRESETS`), the target ``(n, 2)`` (m), the sensitivities ``s``, ``t``, the
     speed change as applied ``sigma``, the landing offset along x (m) and whether it came down
-    through the target's height."""
+    through the target's height; and the centre of the training env's target box ``(x_c,
+    z_c)`` (m), which the features are taken about."""
 
     robot: np.ndarray
     preset: np.ndarray
@@ -108,9 +109,11 @@ class Throws:
     sigma: np.ndarray
     offset: np.ndarray
     landed: np.ndarray
+    centre: tuple[float, float]
 
     def where(self, mask: np.ndarray) -> Throws:
-        return Throws(**{f.name: getattr(self, f.name)[mask] for f in dataclasses.fields(self)})
+        rows = {f.name: getattr(self, f.name)[mask] for f in dataclasses.fields(self)[:-1]}
+        return Throws(**rows, centre=self.centre)
 
 
 def collect(seed: int, robots: int, throws: int) -> Throws:
@@ -147,19 +150,22 @@ def collect(seed: int, robots: int, throws: int) -> Throws:
         sigma=a[:, 6],
         offset=a[:, 7],
         landed=a[:, 8] > 0.5,
+        centre=target_centre(env),
     )
 
 
 @dataclasses.dataclass(frozen=True)
 class Component:
     """One training preset's prior (module docstring): its weight, the speed response ``g``,
-    ``theta``'s mean ``(5,)`` and covariance ``(5, 5)``, and the scatter ``s`` (m)."""
+    ``theta``'s mean ``(5,)`` and covariance ``(5, 5)``, the scatter ``s`` (m), and the centre
+    ``(x_c, z_c)`` (m) its features are taken about."""
 
     weight: float
     gain: float
     mean: np.ndarray
     cov: np.ndarray
     scatter: float
+    centre: tuple[float, float]
 
     def as_record(self) -> dict[str, Any]:
         return {
@@ -168,6 +174,7 @@ class Component:
             "mean": self.mean.tolist(),
             "cov": self.cov.tolist(),
             "scatter": self.scatter,
+            "centre": list(self.centre),
         }
 
 
@@ -226,7 +233,7 @@ def fit_em(
 MIN_ROBOTS = 2
 
 
-def fit(throws: Throws, centre: tuple[float, float]) -> list[Component]:
+def fit(throws: Throws) -> list[Component]:
     """One :class:`Component` per training preset with at least :data:`MIN_ROBOTS` robots in
     ``throws`` (landed throws only), weighted by its share of those robots.
 
@@ -249,12 +256,12 @@ def fit(throws: Throws, centre: tuple[float, float]) -> list[Component]:
         mine = throws.where(throws.preset == k)
         if counts[k] < MIN_ROBOTS:
             continue
-        phi = features(mine.target, mine.s, mine.t, centre)
+        phi = features(mine.target, mine.s, mine.t, throws.centre)
         gain = fit_gain(mine, phi)
         residual = mine.offset - gain * mine.s * mine.sigma
         mean, cov, scatter = fit_em(_by_robot(mine, phi, residual))
         weight = counts[k] / robots
-        components.append(Component(weight, gain, mean, cov, max(scatter, 1e-5)))
+        components.append(Component(weight, gain, mean, cov, max(scatter, 1e-5), throws.centre))
     return components
 
 
@@ -275,7 +282,7 @@ class EmpiricalBayesPolicy(NewtonAdaptivePolicy):
         if not components:
             raise ConfigError("components = []: fit the prior on training throws first")
         self.components = list(components)
-        self.centre = target_centre(env)
+        self.centre = components[0].centre  # the training env's, which the prior was fitted about
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """The action ``(3,)`` for one match observation (the speed entry only)."""
@@ -380,12 +387,9 @@ def run(
     say = progress or (lambda text: None)
     gym.register_envs(agents)
     t0 = time.perf_counter()
-    probe = gym.make("ThrowArmMatch-v0", task="throw", base="static")
-    centre = target_centre(probe)
-    probe.close()
     priors: dict[int, list[Component]] = {}
     for seed in config.seeds:
-        priors[seed] = fit(collect(seed, config.robots, config.throws), centre)
+        priors[seed] = fit(collect(seed, config.robots, config.throws))
         say(f"prior {seed}: fitted ({time.perf_counter() - t0:.0f} s)")
     fitting = time.perf_counter() - t0
     errors: dict[str, dict[str, dict[str, list[list[float]]]]] = {}

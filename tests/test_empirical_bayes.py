@@ -50,7 +50,7 @@ def _population(
     theta = mu + sd * rng.standard_normal((robots, len(FEATURES)))
     phi = features(target, s, t, CENTRE)
     offset = gain * s * sigma + np.sum(phi * theta[robot], axis=1) + noise * rng.standard_normal(n)
-    throws_ = Throws(robot, np.zeros(n, int), target, s, t, sigma, offset, np.ones(n, bool))
+    throws_ = Throws(robot, np.zeros(n, int), target, s, t, sigma, offset, np.ones(n, bool), CENTRE)
     return throws_, phi, mu, sd
 
 
@@ -72,10 +72,7 @@ def test_expectation_maximisation_recovers_the_population() -> None:
 
 @pytest.fixture(scope="module")
 def prior() -> list[Component]:
-    env = gym.make("ThrowArmMatch-v0", task="throw")
-    centre = target_centre(env)
-    env.close()
-    return fit(collect(seed=7, robots=12, throws=8), centre)
+    return fit(collect(seed=7, robots=12, throws=8))
 
 
 def test_a_prior_from_real_throws_has_one_component_per_training_preset(
@@ -103,6 +100,8 @@ def test_the_policy_corrects_a_robot_that_loses_speed(
     prior: list[Component], damped: gym.Env
 ) -> None:
     policy = EmpiricalBayesPolicy(damped, prior)
+    # the features about the training env's target box, which is this match's too
+    assert policy.centre == target_centre(damped)
     obs, _ = damped.reset(seed=11)
     assert policy(obs).tolist() == [0.0, 0.0, 0.0]  # the first throw is the static baseline's
     learned, static = [], []
@@ -122,7 +121,7 @@ def test_the_policy_corrects_a_robot_that_loses_speed(
 def test_too_few_training_robots_are_refused_naming_the_counts() -> None:
     one_each = collect(seed=3, robots=1, throws=6)
     with pytest.raises(ValueError, match="training robots per preset"):
-        fit(one_each, CENTRE)
+        fit(one_each)
 
 
 def test_the_policy_refuses_a_bad_observation_and_no_prior(
