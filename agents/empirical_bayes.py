@@ -7,18 +7,26 @@ Model. Throw ``k`` of a match by one robot, to target ``(x_k, z_k)`` with the sp
 classical update's analytic sensitivities of the landing at that target
 (:func:`agents.adaptive.sensitivities`: per unit speed change, per second of later release),
 
-    r_k = o_k - g S_k sigma_k = phi_k^T theta + eps_k,    eps_k ~ N(0, s^2),
+    r_k = o_k - S_k (g sigma_k + h sigma_k^2) = phi_k^T theta + eps_k,    eps_k ~ N(0, s^2),
     phi_k = (S_k, T_k, 1, x_k - x_c, z_k - z_c),
 
 ``(x_c, z_c)`` the centre of the target box. ``theta`` is the robot's own: a speed loss and a
-late release the sensitivities carry, and a bias that moves with the target. ``g`` is how the
-landing answers a speed change (1 if the analytic model were right). Over the training robots
-of one preset ``c``, ``theta ~ N(mu_c, Sigma_c)``; the prior over a robot is the mixture of the
-training presets' with weights their shares of the training robots.
+late release the sensitivities carry, and a bias that moves with the target. ``g`` and ``h``
+are how the landing answers a speed change (``g`` = 1 if the analytic model were right; ``h``
+the range's curvature in the speed, about 1/2 for a drag-free range that goes as the speed
+squared: without it, a nominal robot's training throws scatter 0.07 mm about the model instead
+of 0.02 mm). Over the training robots of one preset ``c``, ``theta ~ N(mu_c, Sigma_c)``.
+
+The prior over a robot is a mixture: for each training preset, its share of the training
+robots, split evenly over :data:`PRIOR_SCALES` copies of ``N(mu_c, lambda Sigma_c)``. This
+discrete scale mixture of Gaussians has heavier tails than one Gaussian (as a Student-t does),
+so a robot unlike every training robot is believed from its own throws rather than pulled
+back to the training robots' shape. (A damped robot's miss, fitted over many throws, lies 8 to
+16 of the training presets' standard deviations from their means, in Mahalanobis distance.)
 
 Fit, per training preset, from training matches whose later throws carry random speed changes:
-- ``g_c``: least squares of the offsets on ``S sigma`` within robots (each robot's own ``phi``
-  columns projected out, so its bias does not enter);
+- ``g_c``, ``h_c``: least squares of the offsets on ``S sigma`` and ``S sigma^2`` within robots
+  (each robot's own ``phi`` columns projected out, so its bias does not enter);
 - ``mu_c``, ``Sigma_c``, ``s_c``: expectation-maximisation of the marginal likelihood of the
   residuals ``r`` (``theta`` Gaussian per robot).
 
@@ -26,15 +34,15 @@ Policy. After throws ``1 .. k-1``, each component's posterior mean ``m_c`` of ``
 evidence (the marginal likelihood of the match's residuals) give weights ``w_c``; the next
 throw's speed change zeroes the predicted offset at the new target,
 
-    sigma = -(sum_c w_c phi^T m_c) / (S sum_c w_c g_c),
+    S (g sigma + h sigma^2) = -sum_c w_c phi^T m_c,    g = sum_c w_c g_c,  h = sum_c w_c h_c,
 
-clipped to the action box. The release angle and time are left as planned: the fitted response
+the root nearer zero (the linear one if there is none), clipped to the action box. The release angle and time are left as planned: the fitted response
 to a release shift is about twice what ``T`` says, and a shift comes in whole 4 ms control
 steps, so correcting it made throws worse when this was designed (on the tuning matches). The
 first throw is the static baseline's: the mean over training robots is no better a first guess
 there (their biases are skewed).
 
-The design was chosen on the ``tuning`` matches of :data:`agents.sweep.EVAL_SETS`; the report
+The design (and :data:`PRIOR_SCALES`) was chosen on the ``tuning`` matches of :data:`agents.sweep.EVAL_SETS`; the report
 judges it on ``test`` as well.
 """
 
@@ -68,6 +76,9 @@ TRAINING_SEED_STRIDE = 10_000
 SPEED_SPREAD = 0.4
 #: The features' names, in order (module docstring).
 FEATURES = ("S", "T", "bias", "target_x", "target_z")
+#: The prior's covariance scales (module docstring), chosen on the tuning matches: 1 alone made
+#: a damped robot's throws 2-5 miss by 2.1-2.9 mm for two training draws, these 1.7-2.4 mm.
+PRIOR_SCALES = (1.0, 4.0, 16.0, 64.0)
 #: Expectation-maximisation iterations of a component's fit.
 EM_ITERATIONS = 300
 #: Throws per evaluation match, and the later ones the table judges.
@@ -156,12 +167,13 @@ def collect(seed: int, robots: int, throws: int) -> Throws:
 
 @dataclasses.dataclass(frozen=True)
 class Component:
-    """One training preset's prior (module docstring): its weight, the speed response ``g``,
-    ``theta``'s mean ``(5,)`` and covariance ``(5, 5)``, the scatter ``s`` (m), and the centre
-    ``(x_c, z_c)`` (m) its features are taken about."""
+    """One training preset's prior (module docstring): its weight, the speed response ``g`` and
+    its curvature ``h``, ``theta``'s mean ``(5,)`` and covariance ``(5, 5)``, the scatter ``s``
+    (m), and the centre ``(x_c, z_c)`` (m) its features are taken about."""
 
     weight: float
     gain: float
+    curvature: float
     mean: np.ndarray
     cov: np.ndarray
     scatter: float
@@ -171,6 +183,7 @@ class Component:
         return {
             "weight": self.weight,
             "gain": self.gain,
+            "curvature": self.curvature,
             "mean": self.mean.tolist(),
             "cov": self.cov.tolist(),
             "scatter": self.scatter,
@@ -182,23 +195,31 @@ def _by_robot(throws: Throws, x: np.ndarray, y: np.ndarray) -> list[tuple[np.nda
     return [(x[throws.robot == r], y[throws.robot == r]) for r in np.unique(throws.robot)]
 
 
-def fit_gain(throws: Throws, phi: np.ndarray) -> float:
-    """``g``: least squares of the offsets on ``S sigma`` with each robot's ``phi`` projected
-    out (``P_i = I - Phi_i Phi_i^+``), so that no robot's own bias enters."""
+def speed_response(s: np.ndarray, sigma: np.ndarray, gain: float, curvature: float) -> np.ndarray:
+    """The landing's answer to the speed change ``sigma``, ``S (g sigma + h sigma^2)`` (m)."""
+    return s * (gain * sigma + curvature * sigma**2)
+
+
+def fit_gain(throws: Throws, phi: np.ndarray) -> tuple[float, float]:
+    """``(g, h)``: least squares of the offsets on ``S sigma`` and ``S sigma^2`` with each
+    robot's ``phi`` projected out (``P_i = I - Phi_i Phi_i^+``), so that no robot's own bias
+    enters."""
     a, b = [], []
-    c = throws.s * throws.sigma
+    c = np.column_stack((throws.s * throws.sigma, throws.s * throws.sigma**2))
     for r in np.unique(throws.robot):
         mine = throws.robot == r
         p = np.eye(int(mine.sum())) - phi[mine] @ np.linalg.pinv(phi[mine])
         a.append(p @ c[mine])
         b.append(p @ throws.offset[mine])
     a_all, b_all = np.concatenate(a), np.concatenate(b)
-    if not a_all @ a_all > 0.0:
+    # both columns must keep a part no robot's features explain (relative to their size)
+    if np.linalg.svd(a_all, compute_uv=False).min() <= 1e-9 * np.linalg.norm(c):
         raise ValueError(
             "the training throws cannot tell the speed response: no robot has more landed "
-            f"throws with a speed change than the model's {len(FEATURES)} features"
+            f"throws with differing speed changes than the model's {len(FEATURES)} features"
         )
-    return float(a_all @ b_all / (a_all @ a_all))
+    gain, curvature = np.linalg.lstsq(a_all, b_all, rcond=None)[0]
+    return float(gain), float(curvature)
 
 
 def fit_em(
@@ -257,11 +278,13 @@ def fit(throws: Throws) -> list[Component]:
         if counts[k] < MIN_ROBOTS:
             continue
         phi = features(mine.target, mine.s, mine.t, throws.centre)
-        gain = fit_gain(mine, phi)
-        residual = mine.offset - gain * mine.s * mine.sigma
+        gain, curvature = fit_gain(mine, phi)
+        residual = mine.offset - speed_response(mine.s, mine.sigma, gain, curvature)
         mean, cov, scatter = fit_em(_by_robot(mine, phi, residual))
         weight = counts[k] / robots
-        components.append(Component(weight, gain, mean, cov, max(scatter, 1e-5), throws.centre))
+        components.append(
+            Component(weight, gain, curvature, mean, cov, max(scatter, 1e-5), throws.centre)
+        )
     return components
 
 
@@ -298,20 +321,36 @@ class EmpiricalBayesPolicy(NewtonAdaptivePolicy):
             np.array([p.t for p in past]),
             self.centre,
         )
+        s = np.array([p.s for p in past])
+        sigmas = np.array([p.sigma for p in past])
+        offsets = np.array([p.offset for p in past])
         log_w, predicted, gains = [], [], []
         for c in self.components:
-            r = np.array([p.offset - c.gain * p.s * p.sigma for p in past])
-            k = phi @ c.cov @ phi.T + c.scatter**2 * np.eye(len(r))
+            r = offsets - speed_response(s, sigmas, c.gain, c.curvature)
             d = r - phi @ c.mean
-            _, log_det = np.linalg.slogdet(k)
-            solved = np.linalg.solve(k, d)
-            log_w.append(np.log(c.weight) - 0.5 * (log_det + d @ solved))
-            predicted.append(phi0 @ (c.mean + c.cov @ phi.T @ solved))
-            gains.append(c.gain)
+            for scale in PRIOR_SCALES:
+                cov = scale * c.cov
+                k = phi @ cov @ phi.T + c.scatter**2 * np.eye(len(r))
+                _, log_det = np.linalg.slogdet(k)
+                solved = np.linalg.solve(k, d)
+                share = c.weight / len(PRIOR_SCALES)
+                log_w.append(np.log(share) - 0.5 * (log_det + d @ solved))
+                predicted.append(phi0 @ (c.mean + cov @ phi.T @ solved))
+                gains.append((c.gain, c.curvature))
         w = np.exp(np.array(log_w) - max(log_w))
         w /= w.sum()
-        sigma = -float(w @ np.array(predicted)) / (s0 * float(w @ np.array(gains)))
+        gain, curvature = w @ np.array(gains)
+        sigma = _root_nearest_zero(curvature, gain, float(w @ np.array(predicted)) / s0)
         return np.array([np.clip(sigma / self.max_speed_change, -1.0, 1.0), 0.0, 0.0], np.float32)
+
+
+def _root_nearest_zero(a: float, b: float, c: float) -> float:
+    """The root of ``a x^2 + b x + c = 0`` nearer zero, ``-c / b`` if there is none (or
+    ``a`` is 0); ``b`` > 0."""
+    disc = b * b - 4.0 * a * c
+    if disc <= 0.0:
+        return -c / b
+    return -2.0 * c / (b + float(np.sqrt(disc)))
 
 
 # --- The study -------------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 known population, its prior fitted on real MuJoCo throws corrects a robot the analytic model
 gets wrong, and the study refuses bad settings and names the command that made its report."""
 
+import dataclasses
 import json
 from collections.abc import Iterator
 from pathlib import Path
@@ -37,7 +38,12 @@ CENTRE = (0.375, 0.175)
 
 
 def _population(
-    rng: np.random.Generator, robots: int, throws: int, gain: float, noise: float
+    rng: np.random.Generator,
+    robots: int,
+    throws: int,
+    gain: float,
+    noise: float,
+    curvature: float = 0.0,
 ) -> tuple[Throws, np.ndarray, np.ndarray, np.ndarray]:
     """Synthetic throws of the model itself: theta ~ N(mu, diag(sd^2)) per robot."""
     mu = np.array([-0.04, 0.01, 0.002, 0.01, -0.005])
@@ -49,14 +55,24 @@ def _population(
     robot = np.repeat(np.arange(robots), throws)
     theta = mu + sd * rng.standard_normal((robots, len(FEATURES)))
     phi = features(target, s, t, CENTRE)
-    offset = gain * s * sigma + np.sum(phi * theta[robot], axis=1) + noise * rng.standard_normal(n)
+    response = s * (gain * sigma + curvature * sigma**2)
+    offset = response + np.sum(phi * theta[robot], axis=1) + noise * rng.standard_normal(n)
     throws_ = Throws(robot, np.zeros(n, int), target, s, t, sigma, offset, np.ones(n, bool), CENTRE)
     return throws_, phi, mu, sd
 
 
-def test_the_gain_is_found_whatever_each_robots_bias() -> None:
-    throws, phi, _, _ = _population(np.random.default_rng(0), 40, 10, gain=0.9, noise=0.0)
-    assert fit_gain(throws, phi) == pytest.approx(0.9, rel=1e-9)
+def test_the_speed_response_is_found_whatever_each_robots_bias() -> None:
+    throws, phi, _, _ = _population(
+        np.random.default_rng(0), 40, 10, gain=0.9, noise=0.0, curvature=0.5
+    )
+    assert fit_gain(throws, phi) == pytest.approx((0.9, 0.5), rel=1e-7)
+
+
+def test_one_speed_change_for_every_throw_cannot_tell_the_response() -> None:
+    throws, phi, _, _ = _population(np.random.default_rng(0), 10, 10, gain=1.0, noise=0.0)
+    same = dataclasses.replace(throws, sigma=np.full_like(throws.sigma, 0.02))
+    with pytest.raises(ValueError, match="speed response"):
+        fit_gain(same, phi)
 
 
 def test_expectation_maximisation_recovers_the_population() -> None:
@@ -83,6 +99,7 @@ def test_a_prior_from_real_throws_has_one_component_per_training_preset(
     for c in prior:
         assert np.all(np.isfinite(c.mean)) and np.all(np.linalg.eigvalsh(c.cov) > 0)
         assert 0.5 < c.gain < 1.5  # the landing answers a speed change about as modelled
+        assert abs(c.curvature) < 5.0  # and its curvature is a correction, not the answer
     nominal = prior[0]
     assert nominal.scatter < 1e-3  # a nominal robot throws where the model says, to < 1 mm
 
