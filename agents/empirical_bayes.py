@@ -61,7 +61,7 @@ import numpy as np
 import agents
 from agents.adaptive import NewtonAdaptivePolicy
 from agents.conditions import MATCH_CONDITIONS
-from agents.files import check_writable, portable_path
+from agents.files import check_writable, portable_path, read_json
 from agents.match_report import iqm
 from agents.reporting import RESULTS_DIR, Provenance, markdown_table, write_atomically
 from agents.sweep import EVAL_SETS, match_env_kwargs
@@ -79,6 +79,11 @@ FEATURES = ("S", "T", "bias", "target_x", "target_z")
 #: The prior's covariance scales (module docstring), chosen on the tuning matches: 1 alone made
 #: a damped robot's throws 2-5 miss by 2.1-2.9 mm for two training draws, these 1.7-2.4 mm.
 PRIOR_SCALES = (1.0, 4.0, 16.0, 64.0)
+#: Training matches (robots) and throws per match of one draw, the study's and a sweep run's.
+TRAINING_ROBOTS = 200
+TRAINING_THROWS = 12
+#: A sweep run's fitted prior, in its run folder (the learned methods' model.zip).
+PRIOR_FILE = "prior.json"
 #: Expectation-maximisation iterations of a component's fit.
 EM_ITERATIONS = 300
 #: Throws per evaluation match, and the later ones the table judges.
@@ -178,6 +183,19 @@ class Component:
     cov: np.ndarray
     scatter: float
     centre: tuple[float, float]
+
+    @classmethod
+    def from_record(cls, record: dict[str, Any]) -> Component:
+        """The component :meth:`as_record` wrote."""
+        return cls(
+            weight=float(record["weight"]),
+            gain=float(record["gain"]),
+            curvature=float(record["curvature"]),
+            mean=np.asarray(record["mean"], dtype=float),
+            cov=np.asarray(record["cov"], dtype=float),
+            scatter=float(record["scatter"]),
+            centre=(float(record["centre"][0]), float(record["centre"][1])),
+        )
 
     def as_record(self) -> dict[str, Any]:
         return {
@@ -288,6 +306,46 @@ def fit(throws: Throws) -> list[Component]:
     return components
 
 
+def save_prior(
+    path: Path, components: Sequence[Component], settings: dict[str, int], seconds: float
+) -> None:
+    """Write a fitted prior, the ``settings`` (seed, robots, throws) it was fitted with and the
+    ``seconds`` its fit took to ``path`` (JSON, atomically: a run cut short leaves no
+    half-written prior)."""
+    record = {
+        "settings": settings,
+        "seconds": round(seconds, 1),
+        "components": [c.as_record() for c in components],
+    }
+    write_atomically(Path(path), json.dumps(record, indent=1))
+
+
+def load_prior(path: Path, settings: dict[str, int] | None = None) -> list[Component]:
+    """The prior :func:`save_prior` wrote to ``path``.
+
+    Raises:
+        ConfigError: for a file that is not such a prior, or (given ``settings``) one fitted
+            with other settings, naming both.
+    """
+    record = read_json(Path(path), "empirical-Bayes prior")
+    try:
+        saved, components = (
+            record["settings"],
+            [Component.from_record(c) for c in record["components"]],
+        )
+    except (KeyError, TypeError, ValueError, IndexError) as error:
+        raise ConfigError(
+            f"{portable_path(path)} is not an empirical-Bayes prior ({error!r}): it holds "
+            "'settings' and 'components' as agents.empirical_bayes.save_prior writes them"
+        ) from None
+    if settings is not None and saved != settings:
+        raise ConfigError(
+            f"{portable_path(path)} was fitted with {saved}, not this run's {settings}: move it "
+            "away to fit again"
+        )
+    return components
+
+
 class EmpiricalBayesPolicy(NewtonAdaptivePolicy):
     """The classical update's reading of a match, with the mixture prior of
     :func:`fit` (module docstring): it corrects the release speed only.
@@ -363,9 +421,9 @@ class EmpiricalBayesConfig:
 
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
     """training draws: each collects its own training robots and fits its own prior"""
-    robots: int = 200
+    robots: int = TRAINING_ROBOTS
     """training robots (matches) per draw"""
-    throws: int = 12
+    throws: int = TRAINING_THROWS
     """throws per training match"""
     matches: int = 30
     """evaluation matches per condition and set"""

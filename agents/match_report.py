@@ -177,7 +177,7 @@ def aggregate(runs: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, A
     conditions = list(MATCH_CONDITIONS)
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for method, members in by_method.items():
-        task, trained = METHODS[method].task, METHODS[method].trained
+        task, trained = METHODS[method].task, METHODS[method].per_seed
         scores = [[run_scores(r, c) for c in conditions] for r in members]  # [run][condition]
         rows: dict[str, dict[str, Any]] = {
             c: {"n": len(members), "trained": trained} for c in [*conditions, ALL]
@@ -278,7 +278,7 @@ def throw_index_plot(
         for method in methods:
             medians = by_throw(runs, method, condition, eval_set)
             index = np.arange(1, medians.shape[1] + 1)
-            trained = METHODS[method].trained
+            trained = METHODS[method].per_seed
             line = iqm(medians, axis=0) if trained else medians[0]
             (drawn,) = ax.plot(index, line, marker="o", ms=3, label=METHODS[method].label)
             if trained:  # the seeds' range, in the line's colour
@@ -322,7 +322,7 @@ def set_comparison(runs: Sequence[dict[str, Any]], task: str) -> tuple[list[str]
             values = []
             for name in sets:
                 scores = np.array([run_scores(r, condition, name)[key] for r in members])
-                values.append(float(iqm(scores, axis=0)) if METHODS[method].trained else scores[0])
+                values.append(float(iqm(scores, axis=0)) if METHODS[method].per_seed else scores[0])
             cells.append(" / ".join(f"{v:.1%}" if task == "basket" else f"{v:.2f}" for v in values))
         rows.append(cells)
     return header, rows

@@ -120,8 +120,10 @@ class Method:
     ``kind``: ``"static"`` (the analytic baseline, zero correction), ``"newton"``
     (:class:`agents.adaptive.NewtonAdaptivePolicy`), ``"arc_hold"`` (the classical update with
     the arc hold: a zero action in the match env with ``base="arc_hold"``), ``"match"`` (an
-    SB3 model acting in the match env), ``"release"`` (a static per-throw residual, fed the match's context) or
-    ``"torque"`` (a static per-step residual, in its own env with the match's robot)."""
+    SB3 model acting in the match env), ``"release"`` (a static per-throw residual, fed the match's context),
+    ``"torque"`` (a static per-step residual, in its own env with the match's robot) or
+    ``"empirical_bayes"`` (:class:`agents.empirical_bayes.EmpiricalBayesPolicy`, its prior fitted
+    per seed on training robots: it learns without SB3)."""
 
     label: str
     kind: str
@@ -138,7 +140,14 @@ class Method:
 
     @property
     def trained(self) -> bool:
+        """Whether the method trains an SB3 model (``model.zip``)."""
         return bool(self.env)
+
+    @property
+    def per_seed(self) -> bool:
+        """Whether the method learns from training data, once per seed (an SB3 model or an
+        empirical-Bayes prior); a baseline runs once."""
+        return self.trained or self.kind == "empirical_bayes"
 
 
 #: The residual over the classical update fine-tunes it within a tenth of the correction's
@@ -167,6 +176,11 @@ _GATED_BASKET = Method(
 METHODS: dict[str, Method] = {
     "static_baseline": Method("static baseline", "static"),
     "newton_adaptive": Method("classical adaptive (fixed-Jacobian Newton)", "newton"),
+    # The classical update's sensitivities with a prior over robots fitted on training robots
+    # (agents/empirical_bayes.py); its budget is in throws, like a match method's timesteps.
+    "empirical_bayes_adaptive": Method(
+        "learned prior over robots (empirical Bayes over the classical update)", "empirical_bayes"
+    ),
     "learned_adaptive": Method(
         "learned adaptive (SAC, MLP over the history)", "match", env="ThrowArmMatch-v0", algo="sac"
     ),
@@ -332,7 +346,7 @@ def _plan_runs(config: SweepConfig) -> list[RunSpec]:
         raise ConfigError("seeds = (): give at least one seed")
     runs = []
     for name in dict.fromkeys(config.methods):
-        for seed in seeds if METHODS[name].trained else seeds[:1]:
+        for seed in seeds if METHODS[name].per_seed else seeds[:1]:
             runs.append(
                 RunSpec(
                     name,
@@ -373,6 +387,8 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
     if method.trained and _trained(spec, run_dir):  # training finished, the evaluation did not
         model_path = run_dir / "model.zip"
         train_seconds = read_json(run_dir / "record.json", "run record")["wall_time_s"]
+    elif method.kind == "empirical_bayes":
+        model_path, train_seconds = _fit_prior(spec, run_dir)
     elif method.trained:
         config = train_config(spec, run_dir)
         # the train.py command that makes this same run, for its record
@@ -412,6 +428,38 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
     return done
 
 
+def prior_settings(spec: RunSpec) -> dict[str, int]:
+    """An empirical-Bayes run's fit: its seed, and its robots from its budget in throws
+    (``timesteps``; one match-env step is one throw) or the default."""
+    from agents.empirical_bayes import TRAINING_ROBOTS, TRAINING_THROWS
+
+    robots = TRAINING_ROBOTS if spec.timesteps is None else spec.timesteps // TRAINING_THROWS
+    return {"seed": spec.seed, "robots": robots, "throws": TRAINING_THROWS}
+
+
+def _fit_prior(spec: RunSpec, run_dir: Path) -> tuple[Path, float]:
+    """An empirical-Bayes run's prior in ``run_dir`` (fitted unless a finished fit with the
+    same settings is there) and the seconds its fit took."""
+    from agents.empirical_bayes import MIN_ROBOTS, PRIOR_FILE, collect, fit, load_prior, save_prior
+
+    settings = prior_settings(spec)
+    path = run_dir / PRIOR_FILE
+    if path.is_file():
+        load_prior(path, settings)  # refuses one fitted otherwise
+        return path, float(read_json(path, "empirical-Bayes prior").get("seconds", 0.0))
+    if settings["robots"] < MIN_ROBOTS:
+        raise ConfigError(
+            f"timesteps = {spec.timesteps}: an empirical-Bayes run fits its prior on "
+            f"timesteps // {settings['throws']} training matches, at least {MIN_ROBOTS}"
+        )
+    t0 = time.time()
+    components = fit(collect(settings["seed"], settings["robots"], settings["throws"]))
+    seconds = time.time() - t0
+    run_dir.mkdir(parents=True, exist_ok=True)
+    save_prior(path, components, settings, seconds)
+    return path, seconds
+
+
 def missing_conditions(run_dir: Path) -> dict[str, list[str]]:
     """Per set of :data:`EVAL_SETS`, the conditions of the set a run's evaluation file lacks
     (all of them if it has none); only sets that lack some."""
@@ -430,7 +478,7 @@ def _add_conditions(spec: RunSpec, run_dir: Path) -> dict[str, Any]:
     each addition in ``done.json`` (the training and the earlier evaluations stay as they
     were). A run whose evaluation file of a set is missing lacks every condition of it."""
     method = METHODS[spec.method]
-    model_path = run_dir / "model.zip" if method.trained else None
+    model_path = _model_path(method, run_dir)
     done = read_json(run_dir / "done.json", "finished run's record")
     seconds = 0.0
     for name, missing in missing_conditions(run_dir).items():
@@ -447,6 +495,15 @@ def _add_conditions(spec: RunSpec, run_dir: Path) -> dict[str, Any]:
         write_atomically(run_dir / "done.json", json.dumps(done, indent=1))
     done["seconds"] = round(seconds, 1)
     return done
+
+
+def _model_path(method: Method, run_dir: Path) -> Path | None:
+    """What a finished run learned: its SB3 model or its prior (None for a baseline)."""
+    if method.kind == "empirical_bayes":
+        from agents.empirical_bayes import PRIOR_FILE
+
+        return run_dir / PRIOR_FILE
+    return run_dir / "model.zip" if method.trained else None
 
 
 def _evaluate_set(
@@ -483,7 +540,18 @@ def train_config(spec: RunSpec, run_dir: Path) -> TrainConfig:
 
 
 def _reuse_refusal(spec: RunSpec, run_dir: Path) -> str | None:
-    """Why ``run_dir``'s training cannot be this run's (None: it can be reused)."""
+    """Why ``run_dir``'s training (or fitted prior) cannot be this run's (None: it can be
+    reused)."""
+    if METHODS[spec.method].kind == "empirical_bayes":
+        from agents.empirical_bayes import PRIOR_FILE, load_prior
+
+        if not (run_dir / PRIOR_FILE).is_file():
+            return f"no {PRIOR_FILE}"
+        try:
+            load_prior(run_dir / PRIOR_FILE, prior_settings(spec))
+        except ConfigError as error:
+            return str(error)
+        return None
     from agents.training import reuse_refusal
 
     return reuse_refusal(run_dir, train_config(spec, run_dir))
@@ -520,6 +588,11 @@ def evaluate_run(
     if method.trained:  # loaded once for every condition
         assert model_path is not None
         model = load_model(model_path, method.algo)
+    elif method.kind == "empirical_bayes":
+        from agents.empirical_bayes import load_prior
+
+        assert model_path is not None
+        model = load_prior(model_path)
     # a per-step residual throws in its own env (the match's robot passed at each reset)
     residual_env = gym.make(method.env, preset="nominal") if method.kind == "torque" else None
     out: dict[str, Any] = {}
@@ -624,6 +697,10 @@ def _player(method: Method, model: Any, env: Any, residual_env: Any) -> Callable
         from agents.adaptive import NewtonAdaptivePolicy
 
         act = NewtonAdaptivePolicy(env)
+    elif method.kind == "empirical_bayes":
+        from agents.empirical_bayes import EmpiricalBayesPolicy
+
+        act = EmpiricalBayesPolicy(env, model)
     elif method.kind == "release":  # a static residual sees only the throw's context
         act = lambda obs: model.predict(obs[:4], deterministic=True)[0]  # noqa: E731
     else:
@@ -759,7 +836,7 @@ def runs_to_do(runs: Sequence[RunSpec], runs_dir: Path) -> list[RunSpec]:
         if not folder.exists():
             todo.append(spec)
             continue
-        why = _reuse_refusal(spec, folder) if METHODS[spec.method].trained else "no done.json"
+        why = _reuse_refusal(spec, folder) if METHODS[spec.method].per_seed else "no done.json"
         if why is None:
             print(f"evaluate {spec.name}: its training had finished", flush=True)
         else:
