@@ -15,6 +15,7 @@ from conftest import run_script
 import agents
 from agents.empirical_bayes import (
     FEATURES,
+    PRIOR_FILE,
     RECORD,
     REPORT,
     Component,
@@ -26,11 +27,13 @@ from agents.empirical_bayes import (
     fit,
     fit_em,
     fit_gain,
+    load_prior,
     main,
     play,
     target_centre,
 )
-from agents.sweep import match_env_kwargs
+from agents.match_report import match_report
+from agents.sweep import EVAL_SETS, RunSpec, match_env_kwargs, run_one, runs_to_do
 from throw_env.errors import ConfigError
 
 gym.register_envs(agents)
@@ -182,3 +185,75 @@ def test_the_script_writes_its_report_and_names_its_command(tmp_path: Path) -> N
     errors = record["errors"]["tuning"]
     assert set(errors["realistic"]) == {"static", "newton", "eb0"}
     assert np.asarray(errors["realistic"]["eb0"]).shape == (1, 5)
+
+
+# --- As a sweep method -------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def eb_sweep(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, RunSpec]:
+    """A sweep folder with the classical update's run and one empirical-Bayes run (10 training
+    robots: a budget of 120 throws), 1 match of 2 throws per condition."""
+    sweep = tmp_path_factory.mktemp("eb") / "sweep"
+    eb = RunSpec("empirical_bayes_adaptive", 0, 120, matches=1, throws=2)
+    for spec in (RunSpec("newton_adaptive", 0, None, matches=1, throws=2), eb):
+        run_one(spec, str(sweep / "runs"))
+    (sweep / "sweep.json").write_text(
+        json.dumps({"invocations": [{"command": "python scripts/sweep.py", "commit": "x"}]})
+    )
+    return sweep, eb
+
+
+def test_a_sweep_run_fits_its_prior_once_and_keeps_it(eb_sweep: tuple[Path, RunSpec]) -> None:
+    sweep, spec = eb_sweep
+    folder = sweep / "runs" / spec.name
+    prior = folder / PRIOR_FILE
+    settings = {"seed": 0, "robots": 10, "throws": 12}
+    assert len(load_prior(prior, settings)) >= 1
+    done = json.loads((folder / "done.json").read_text())
+    assert done["train_seconds"] > 0
+    # a run cut short after its fit: the sweep evaluates it again with the same prior
+    text, stamp = prior.read_text(), prior.stat().st_mtime_ns
+    (folder / "done.json").unlink()
+    assert runs_to_do([spec], sweep / "runs") == [spec]
+    again = run_one(spec, str(sweep / "runs"))
+    assert prior.read_text() == text and prior.stat().st_mtime_ns == stamp  # not fitted again
+    assert again["train_seconds"] == done["train_seconds"]
+    assert json.loads((folder / "evaluation.json").read_text()).keys() == set(
+        EVAL_SETS["tuning"].condition_names
+    )
+
+
+def test_a_prior_of_other_settings_is_moved_aside_not_reused(
+    eb_sweep: tuple[Path, RunSpec], tmp_path: Path
+) -> None:
+    sweep, spec = eb_sweep
+    runs = tmp_path / "runs"
+    folder = runs / spec.name
+    folder.mkdir(parents=True)
+    text = (sweep / "runs" / spec.name / PRIOR_FILE).read_text()
+    (folder / PRIOR_FILE).write_text(text)
+    other = dataclasses.replace(spec, timesteps=240)  # 20 robots, not 10
+    with pytest.raises(
+        ConfigError, match=r"fitted with .*'robots': 10.*not this run's .*'robots': 20"
+    ):
+        load_prior(folder / PRIOR_FILE, {"seed": 0, "robots": 20, "throws": 12})
+    assert runs_to_do([other], runs) == [other]
+    assert not folder.exists()
+    (aside,) = runs.iterdir()  # the user's file kept, beside where it was
+    assert (aside / PRIOR_FILE).read_text() == text
+
+
+def test_a_budget_below_two_robots_is_refused_naming_it(tmp_path: Path) -> None:
+    spec = RunSpec("empirical_bayes_adaptive", 0, 12, matches=1, throws=2)
+    with pytest.raises(ConfigError, match="timesteps = 12"):
+        run_one(spec, str(tmp_path))
+    assert not any(tmp_path.iterdir())
+
+
+def test_the_report_gives_the_prior_its_seeds(eb_sweep: tuple[Path, RunSpec]) -> None:
+    sweep, _ = eb_sweep
+    text = match_report(sweep, None, "tuning")
+    row = next(line for line in text.splitlines() if line.startswith("| learned prior over robots"))
+    assert row.split("|")[2].strip() == "1"  # one seed, as a trained method's row counts them
+    assert "s0: " in row
