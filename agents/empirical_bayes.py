@@ -1,6 +1,8 @@
 """An empirical-Bayes adaptive update for matches: the classical update's sensitivities, with the
 prior over robots learned from training robots instead of set by hand
-(``python scripts/empirical_bayes.py``; docs/results/empirical-bayes.md).
+(``python scripts/empirical_bayes.py``; docs/results/empirical-bayes.md). As the sweep method
+``empirical_bayes_adaptive`` (agents/sweep.py) a run fits one prior per seed into its folder's
+:data:`PRIOR_FILE` (docs/results/match-eb/match.md).
 
 Model. Throw ``k`` of a match by one robot, to target ``(x_k, z_k)`` with the speed change
 ``sigma_k`` applied, lands ``o_k`` (m, along x) from its target. With ``S_k`` and ``T_k`` the
