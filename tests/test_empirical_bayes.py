@@ -251,8 +251,11 @@ def test_a_budget_below_two_robots_is_refused_naming_it(tmp_path: Path) -> None:
     assert not any(tmp_path.iterdir())
 
 
-def test_the_report_gives_the_prior_its_seeds(eb_sweep: tuple[Path, RunSpec]) -> None:
+def test_the_report_gives_the_prior_its_seeds(
+    eb_sweep: tuple[Path, RunSpec], monkeypatch: pytest.MonkeyPatch
+) -> None:
     sweep, _ = eb_sweep
+    monkeypatch.setattr("agents.match_report.REPS", 1000)  # the rows, not the intervals' digits
     text = match_report(sweep, None, "tuning")
     row = next(line for line in text.splitlines() if line.startswith("| learned prior over robots"))
     assert row.split("|")[2].strip() == "1"  # one seed, as a trained method's row counts them
