@@ -344,6 +344,10 @@ def _plan_runs(config: SweepConfig) -> list[RunSpec]:
     seeds = list(dict.fromkeys(validation.integer("seed", s, minimum=0) for s in config.seeds))
     if not seeds:
         raise ConfigError("seeds = (): give at least one seed")
+    if config.timesteps is not None and any(
+        METHODS[name].kind == "empirical_bayes" for name in config.methods
+    ):
+        _check_prior_budget(config.timesteps)
     runs = []
     for name in dict.fromkeys(config.methods):
         for seed in seeds if METHODS[name].per_seed else seeds[:1]:
@@ -437,21 +441,33 @@ def prior_settings(spec: RunSpec) -> dict[str, int]:
     return {"seed": spec.seed, "robots": robots, "throws": TRAINING_THROWS}
 
 
+def _check_prior_budget(timesteps: int | None) -> None:
+    """Refuse a budget in throws too small for an empirical-Bayes run's fit.
+
+    Raises:
+        ConfigError: naming ``timesteps`` and the least it can be.
+    """
+    from agents.empirical_bayes import MIN_ROBOTS, TRAINING_THROWS
+
+    if timesteps is not None and timesteps // TRAINING_THROWS < MIN_ROBOTS:
+        raise ConfigError(
+            f"timesteps = {timesteps}: an empirical-Bayes run fits its prior on timesteps // "
+            f"{TRAINING_THROWS} training matches, at least {MIN_ROBOTS} (timesteps >= "
+            f"{MIN_ROBOTS * TRAINING_THROWS})"
+        )
+
+
 def _fit_prior(spec: RunSpec, run_dir: Path) -> tuple[Path, float]:
     """An empirical-Bayes run's prior in ``run_dir`` (fitted unless a finished fit with the
     same settings is there) and the seconds its fit took."""
-    from agents.empirical_bayes import MIN_ROBOTS, PRIOR_FILE, collect, fit, load_prior, save_prior
+    from agents.empirical_bayes import PRIOR_FILE, collect, fit, load_prior, save_prior
 
     settings = prior_settings(spec)
     path = run_dir / PRIOR_FILE
     if path.is_file():
         load_prior(path, settings)  # refuses one fitted otherwise
         return path, float(read_json(path, "empirical-Bayes prior").get("seconds", 0.0))
-    if settings["robots"] < MIN_ROBOTS:
-        raise ConfigError(
-            f"timesteps = {spec.timesteps}: an empirical-Bayes run fits its prior on "
-            f"timesteps // {settings['throws']} training matches, at least {MIN_ROBOTS}"
-        )
+    _check_prior_budget(spec.timesteps)
     t0 = time.time()
     components = fit(collect(settings["seed"], settings["robots"], settings["throws"]))
     seconds = time.time() - t0

@@ -33,7 +33,15 @@ from agents.empirical_bayes import (
     target_centre,
 )
 from agents.match_report import match_report
-from agents.sweep import EVAL_SETS, RunSpec, match_env_kwargs, run_one, runs_to_do
+from agents.sweep import (
+    EVAL_SETS,
+    RunSpec,
+    SweepConfig,
+    match_env_kwargs,
+    plan_runs,
+    run_one,
+    runs_to_do,
+)
 from throw_env.errors import ConfigError
 
 gym.register_envs(agents)
@@ -245,9 +253,12 @@ def test_a_prior_of_other_settings_is_moved_aside_not_reused(
 
 
 def test_a_budget_below_two_robots_is_refused_naming_it(tmp_path: Path) -> None:
+    config = SweepConfig(methods=("empirical_bayes_adaptive",), timesteps=12, out=tmp_path)
+    with pytest.raises(ConfigError, match=r"timesteps = 12: .*timesteps >= 24"):
+        plan_runs(config)  # before any run starts
     spec = RunSpec("empirical_bayes_adaptive", 0, 12, matches=1, throws=2)
     with pytest.raises(ConfigError, match="timesteps = 12"):
-        run_one(spec, str(tmp_path))
+        run_one(spec, str(tmp_path))  # and a run given one alone
     assert not any(tmp_path.iterdir())
 
 
