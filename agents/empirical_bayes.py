@@ -38,14 +38,14 @@ throw's speed change zeroes the predicted offset at the new target,
 
     S (g sigma + h sigma^2) = -sum_c w_c phi^T m_c,    g = sum_c w_c g_c,  h = sum_c w_c h_c,
 
-the root nearer zero (the linear one if there is none), clipped to the action box. The release angle and time are left as planned: the fitted response
-to a release shift is about twice what ``T`` says, and a shift comes in whole 4 ms control
-steps, so correcting it made throws worse when this was designed (on the tuning matches). The
-first throw is the static baseline's: the mean over training robots is no better a first guess
-there (their biases are skewed).
+the root nearer zero (the linear one if there is none), clipped to the action box. The release
+angle and time are left as planned: the fitted response to a release shift is about twice what
+``T`` says, and a shift comes in whole 4 ms control steps, so correcting it made throws worse
+when this was designed (on the tuning matches). The first throw is the static baseline's: the
+mean over training robots is no better a first guess there (their biases are skewed).
 
-The design (and :data:`PRIOR_SCALES`) was chosen on the ``tuning`` matches of :data:`agents.sweep.EVAL_SETS`; the report
-judges it on ``test`` as well.
+The design (and :data:`PRIOR_SCALES`) was chosen on the ``tuning`` matches of
+:data:`agents.sweep.EVAL_SETS`; the reports judge it on ``test`` as well.
 """
 
 from __future__ import annotations
@@ -440,9 +440,9 @@ def check_config(config: EmpiricalBayesConfig) -> None:
 
     Raises:
         ConfigError: naming the value: no seed, a negative or repeated seed, ``robots`` below
-            :data:`MIN_ROBOTS`, ``matches`` below 1, ``throws`` below 6 (a robot needs more throws than the model
-            has features), an unknown set or one whose matches are not 5 throws, or an output
-            that cannot be written.
+            :data:`MIN_ROBOTS`, ``matches`` below 1, ``throws`` below 6 (a robot needs more
+            throws than the model has features), an unknown set or one whose matches are not 5
+            throws, or an output that cannot be written.
     """
     with settings_check():
         if not config.seeds:

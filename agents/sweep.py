@@ -120,8 +120,9 @@ class Method:
     ``kind``: ``"static"`` (the analytic baseline, zero correction), ``"newton"``
     (:class:`agents.adaptive.NewtonAdaptivePolicy`), ``"arc_hold"`` (the classical update with
     the arc hold: a zero action in the match env with ``base="arc_hold"``), ``"match"`` (an
-    SB3 model acting in the match env), ``"release"`` (a static per-throw residual, fed the match's context),
-    ``"torque"`` (a static per-step residual, in its own env with the match's robot) or
+    SB3 model acting in the match env), ``"release"`` (a static per-throw residual, fed the
+    match's context), ``"torque"`` (a static per-step residual, in its own env with the match's
+    robot) or
     ``"empirical_bayes"`` (:class:`agents.empirical_bayes.EmpiricalBayesPolicy`, its prior fitted
     per seed on training robots: it learns without SB3)."""
 
