@@ -67,6 +67,7 @@ from agents.files import check_writable, portable_path, read_json
 from agents.match_report import iqm
 from agents.reporting import RESULTS_DIR, Provenance, markdown_table, write_atomically
 from agents.sweep import EVAL_SETS, match_env_kwargs
+from baselines.evaluation import play_episode
 from throw_env import validation
 from throw_env.errors import ConfigError, settings_check
 
@@ -462,12 +463,10 @@ def check_config(config: EmpiricalBayesConfig) -> None:
 
 
 def play(env: Any, policy: Callable[[np.ndarray], np.ndarray], seed: int) -> list[float]:
-    """One match seeded ``seed``: each throw's landing error, m."""
+    """One match seeded ``seed``, to its end: each throw's landing error, m."""
     obs, _ = env.reset(seed=seed)
-    errors = []
-    for _ in range(THROWS):
-        obs, _, _, _, info = env.step(policy(obs))
-        errors.append(float(info["landing_error"]))
+    errors: list[float] = []
+    play_episode(env, policy, obs, on_step=lambda info: errors.append(float(info["landing_error"])))
     return errors
 
 

@@ -390,7 +390,7 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
     model_path = None
     train_seconds = 0.0
     if method.trained and _trained(spec, run_dir):  # training finished, the evaluation did not
-        model_path = run_dir / "model.zip"
+        model_path = _model_path(method, run_dir)
         train_seconds = read_json(run_dir / "record.json", "run record")["wall_time_s"]
     elif method.kind == "empirical_bayes":
         model_path, train_seconds = _fit_prior(spec, run_dir)
@@ -409,7 +409,7 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
         record = train(config, argv=argv)  # a failed training raises
         if not record.finished:
             raise KeyboardInterrupt(f"{spec.name}: training was {record.status}")
-        model_path = run_dir / "model.zip"
+        model_path = _model_path(method, run_dir)
         train_seconds = record.wall_time_s
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
