@@ -10,8 +10,9 @@ basketball.
    basket (recorded to Rerun, bounces included), then the drag-free and drag-aware baselines
    and the shipped basket residuals shoot on the same held-out realistic episodes.
 4. Matches (ThrowArmMatch-v0): one realistic robot throws five times; the static baseline, the
-   classical adaptive policy and the shipped learned adaptive policy play the same held-out
-   matches (the match sweep's evaluation, ``agents.sweep.evaluate_run``).
+   classical adaptive policy, the shipped learned adaptive policies and the shipped
+   empirical-Bayes prior (``models/*.prior.json``) play the same held-out matches (the match
+   sweep's evaluation, ``agents.sweep.evaluate_run``).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import dataclasses
 import math
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +32,7 @@ from agents.basket_report import baseline_specs
 from agents.evaluation import PolicySpec, evaluate_grid, models_for
 from agents.models import MODELS_DIR, parse_model_name
 from agents.reporting import markdown_table
+from agents.shipping import PRIOR_SUFFIX
 from baselines.evaluation import Summary, rollout
 from baselines.policy import AnalyticThrowPolicy
 from throw_env import hurocup, validation
@@ -57,6 +59,8 @@ class DemoConfig:
     """write the baseline's basket shots to this Rerun file (replaced each run); None: don't"""
     models: tuple[Path, ...] | None = None
     """SB3 zips to compare (default: every models/*.zip)"""
+    priors: tuple[Path, ...] | None = None
+    """empirical-Bayes priors to play in the matches (default: every models/*.prior.json)"""
     workers: int = 2
     """worker processes for the comparison"""
     matches: int = 8
@@ -137,11 +141,13 @@ def basket_comparison(episodes: int, workers: int, models: list[Path]) -> list[l
     return rows
 
 
-def match_comparison(matches: int, models: list[Path]) -> list[list[str]]:
+def match_comparison(
+    matches: int, models: list[Path], priors: Sequence[Path] = ()
+) -> list[list[str]]:
     """The static baseline, the classical adaptive policy (on the basket also with the arc
-    hold) and each match model (SB3 zips
-    trained on ThrowArmMatch-v0, each played as its record's task and base say) in
-    ``matches`` realistic matches of its task: table rows of the task, the median error of
+    hold), each empirical-Bayes prior (:func:`agents.shipping.ship_prior`'s files) and each match
+    model (SB3 zips trained on ThrowArmMatch-v0, each played as its record's task and base say)
+    in ``matches`` realistic matches of its task: table rows of the task, the median error of
     the first throw and of the later ones (mm), and the share of the later throws scored
     (the basket)."""
     import numpy as np
@@ -160,6 +166,8 @@ def match_comparison(matches: int, models: list[Path]) -> list[list[str]]:
             entries.append(
                 ("classical adaptive with the arc hold", "arc_hold_adaptive_basket", None)
             )
+        if task == "throw":
+            entries += [(prior.name, "empirical_bayes_adaptive", prior) for prior in priors]
         for model in models:
             record = model_record(model)
             method = match_method_of(record.get("env_kwargs") or {}, record.get("algo", "sac"))
@@ -234,7 +242,8 @@ def run_demo(config: DemoConfig) -> int:
         "per policy (same seeds):\n"
     )
     print(markdown_table(["policy", "scored [95 % CI]", "median abs offset (mm)"], rows))
-    rows = match_comparison(config.matches, match_models)
+    priors = sorted(MODELS_DIR.glob(f"*{PRIOR_SUFFIX}")) if config.priors is None else config.priors
+    rows = match_comparison(config.matches, match_models, priors)
     print(
         f"\nMatches: one realistic robot throws 5 times, {config.matches} held-out matches per "
         "policy (the same robots and targets); median landing error (the basket: at the "

@@ -1,19 +1,30 @@
-"""Shipping a finished run: its model, record and learning curve copied into ``models/``, a
-model already there moved to ``models/archive/`` first, named after the time it was trained."""
+"""Shipping a finished run: its model, record and learning curve copied into ``models/`` (or,
+for an empirical-Bayes sweep run, its fitted prior), what is already there moved to
+``models/archive/`` first, named after when it was trained (or the commit it was fitted at)."""
 
 from __future__ import annotations
 
+import json
 import shutil
 import time
 from pathlib import Path
 from typing import Any
 
+from agents.files import portable_path, read_json
+from agents.reporting import write_atomically
 from agents.runs import RunRecord
+from throw_env.errors import ConfigError
 
 #: Where ``--ship`` copies a model by default: ``models/`` in the folder the command runs in
 #: (the repository's own when run from its root, as the README's commands are).
 SHIP_DIR = Path("models")
 
+
+#: How a shipped empirical-Bayes prior's file ends, ``{env_id}__{method}.prior.json``; a model's
+#: record ends in ``.json`` alone.
+PRIOR_SUFFIX = ".prior.json"
+#: The env an empirical-Bayes prior is played on (``agents.empirical_bayes``).
+PRIOR_ENV_ID = "ThrowArmMatch-v0"
 
 #: The env keyword arguments that make a model of the same env and algorithm another policy
 #: (a match model's task and base), with the value that needs no mention in its name.
@@ -40,16 +51,29 @@ def ship(run_dir: Path, models_dir: Path = SHIP_DIR) -> Path:
     its training finished (its record's ``finished_at``; the zip's modification time only
     without a readable record), ``-2``, ``-3``, ... when that name is taken: nothing is lost.
 
+    A run folder with an empirical-Bayes prior in it ships that instead (:func:`ship_prior`).
+
     Returns:
-        The shipped model's path.
+        The shipped model's (or prior's) path.
 
     Raises:
-        ValueError: if the run folder has no model or record.
+        ConfigError: if the run folder has no model or record (or prior).
+        ValueError: for a record that cannot be read.
     """
+    # imported here: it loads the match envs and the sweep, which training need not
+    from agents.empirical_bayes import PRIOR_FILE
+
     run_dir = Path(run_dir)
+    if (run_dir / PRIOR_FILE).is_file():
+        return ship_prior(run_dir, models_dir)
+    if not (run_dir / "record.json").is_file():
+        raise ConfigError(
+            f"run folder {portable_path(run_dir)} has neither record.json (a training run's) nor "
+            f"{PRIOR_FILE} (an empirical-Bayes sweep run's): nothing to ship"
+        )
     record = RunRecord.load(run_dir / "record.json")
     if not (run_dir / "model.zip").is_file():
-        raise ValueError(f"run folder {run_dir} has no model.zip to ship")
+        raise ConfigError(f"run folder {portable_path(run_dir)} has no model.zip to ship")
     models_dir.mkdir(parents=True, exist_ok=True)
     stem = shipped_name(record.env_id, record.algo, record.env_kwargs)
     target = models_dir / f"{stem}.zip"
@@ -66,6 +90,52 @@ def ship(run_dir: Path, models_dir: Path = SHIP_DIR) -> Path:
     shutil.copy2(run_dir / "record.json", models_dir / f"{stem}.json")
     if (run_dir / "evaluations.npz").is_file():
         shutil.copy2(run_dir / "evaluations.npz", models_dir / f"{stem}.evaluations.npz")
+    return target
+
+
+def ship_prior(run_dir: Path, models_dir: Path = SHIP_DIR) -> Path:
+    """Copy a finished empirical-Bayes sweep run's prior into ``models_dir`` as
+    ``ThrowArmMatch-v0__{method}.prior.json`` (:data:`PRIOR_SUFFIX`): the prior as the run
+    fitted it, with ``run`` added from its ``done.json`` (the run folder relative to the
+    repository, method, seed, commit and fit seconds). A prior already there moves to
+    ``models_dir/archive/`` first, as ``{name}__{its commit}`` (``-2``, ``-3``, ... when that is
+    taken): nothing is lost. ``agents.empirical_bayes.load_prior`` reads the shipped file.
+
+    Returns:
+        The shipped prior's path.
+
+    Raises:
+        ConfigError: for a run that has not finished (no ``done.json``: its evaluation is not
+            written), or whose prior is not one.
+    """
+    from agents.empirical_bayes import PRIOR_FILE, load_prior
+
+    run_dir = Path(run_dir)
+    done_path = run_dir / "done.json"
+    if not done_path.is_file():
+        raise ConfigError(
+            f"run folder {portable_path(run_dir)} has no done.json: ship a finished sweep run "
+            "only (resume its sweep to finish it)"
+        )
+    done = read_json(done_path, "sweep run record")
+    load_prior(run_dir / PRIOR_FILE)  # refuses a file that is not a prior, naming it
+    record = read_json(run_dir / PRIOR_FILE, "empirical-Bayes prior")
+    record["run"] = {
+        "folder": portable_path(run_dir),
+        **{key: done.get(key) for key in ("method", "seed", "commit", "train_seconds")},
+    }
+    stem = f"{PRIOR_ENV_ID}__{done['method']}"
+    target = Path(models_dir) / f"{stem}{PRIOR_SUFFIX}"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    if target.exists():
+        archive = target.parent / "archive"
+        archive.mkdir(exist_ok=True)
+        try:
+            tag = str(read_json(target, "shipped prior")["run"]["commit"])
+        except (ConfigError, KeyError, TypeError):  # not a shipped prior's record
+            tag = time.strftime("%Y%m%d-%H%M%S", time.localtime(target.stat().st_mtime))
+        shutil.move(target, archive / f"{_free_name(archive, f'{stem}__{tag}')}{PRIOR_SUFFIX}")
+    write_atomically(target, json.dumps(record, indent=1))
     return target
 
 

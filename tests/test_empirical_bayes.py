@@ -1,16 +1,18 @@
 """The empirical-Bayes adaptive update (agents/empirical_bayes.py): its estimators recover a
 known population, its prior fitted on real MuJoCo throws corrects a robot the analytic model
-gets wrong, and the study refuses bad settings and names the command that made its report."""
+gets wrong, the study refuses bad settings and names the command that made its report, and a
+sweep run's prior ships into models/ as the one there plays."""
 
 import dataclasses
 import json
+import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import run_script
+from conftest import MODELS, ROOT, run_script
 
 import agents
 from agents.empirical_bayes import (
@@ -33,10 +35,13 @@ from agents.empirical_bayes import (
     target_centre,
 )
 from agents.match_report import match_report
+from agents.shipping import PRIOR_SUFFIX, ship
 from agents.sweep import (
     EVAL_SETS,
+    METHODS,
     RunSpec,
     SweepConfig,
+    evaluate_run,
     match_env_kwargs,
     plan_runs,
     run_one,
@@ -271,3 +276,63 @@ def test_the_report_gives_the_prior_its_seeds(
     row = next(line for line in text.splitlines() if line.startswith("| learned prior over robots"))
     assert row.split("|")[2].strip() == "1"  # one seed, as a trained method's row counts them
     assert "s0: " in row
+
+
+# --- Shipped ---------------------------------------------------------------------------------
+
+SHIPPED_NAME = f"ThrowArmMatch-v0__empirical_bayes_adaptive{PRIOR_SUFFIX}"
+
+
+def _same_prior(a: list[Component], b: list[Component]) -> bool:
+    return [c.as_record() for c in a] == [c.as_record() for c in b]
+
+
+def test_a_finished_run_ships_its_prior_and_keeps_the_one_it_replaces(
+    eb_sweep: tuple[Path, RunSpec], tmp_path: Path
+) -> None:
+    sweep, spec = eb_sweep
+    folder = sweep / "runs" / spec.name
+    models = tmp_path / "models"
+    done_by = run_script("ship.py", "--run", str(folder), "--models-dir", "models", cwd=tmp_path)
+    assert done_by.returncode == 0, done_by.stderr
+    shipped = models / SHIPPED_NAME
+    done = json.loads((folder / "done.json").read_text())
+    run = json.loads(shipped.read_text())["run"]
+    assert (run["method"], run["seed"], run["commit"]) == (spec.method, 0, done["commit"])
+    assert _same_prior(load_prior(shipped), load_prior(folder / PRIOR_FILE))
+    text = shipped.read_text()
+    ship(folder, models)  # again: the first is archived under its commit, not replaced
+    (archived,) = (models / "archive").iterdir()
+    assert archived.name == SHIPPED_NAME.replace(PRIOR_SUFFIX, f"__{done['commit']}{PRIOR_SUFFIX}")
+    assert archived.read_text() == text
+
+
+def test_an_unfinished_run_or_a_folder_that_is_no_run_ships_nothing(
+    eb_sweep: tuple[Path, RunSpec], tmp_path: Path
+) -> None:
+    sweep, spec = eb_sweep
+    unfinished = tmp_path / "cut-short"
+    unfinished.mkdir()
+    shutil.copy(sweep / "runs" / spec.name / PRIOR_FILE, unfinished / PRIOR_FILE)
+    models = tmp_path / "models"
+    with pytest.raises(ConfigError, match=r"cut-short has no done.json: ship a finished"):
+        ship(unfinished, models)
+    with pytest.raises(ConfigError, match=r"empty has neither record.json .* nor prior.json"):
+        ship(tmp_path / "empty", models)
+    by_script = run_script("ship.py", "--run", str(unfinished), cwd=tmp_path)
+    assert by_script.returncode == 2 and by_script.stderr.count("\n") == 1  # one line, no traceback
+    assert "has no done.json" in by_script.stderr
+    assert not models.exists()  # the script's default, models/ in the folder it runs in
+
+
+def test_the_shipped_prior_is_the_eb_sweeps_seed_0_and_plays_its_matches() -> None:
+    """``models/``'s prior is ``sweeps/match-eb``'s seed-0 run: the same prior, and it plays
+    that run's first realistic tuning matches to the same landings (1e-9 m)."""
+    path = MODELS / SHIPPED_NAME
+    run = json.loads(path.read_text())["run"]
+    folder = ROOT / run["folder"]
+    assert run["seed"] == 0 and folder.parent.parent.name == "match-eb"
+    assert _same_prior(load_prior(path), load_prior(folder / PRIOR_FILE))
+    played = evaluate_run(METHODS["empirical_bayes_adaptive"], path, 2, 5, ["realistic"])
+    saved = json.loads((folder / "evaluation.json").read_text())["realistic"]["error"][:2]
+    np.testing.assert_allclose(played["realistic"]["error"], saved, rtol=0, atol=1e-9)

@@ -21,7 +21,7 @@ from agents import cli
 from agents.hyperparameters import load_hyperparams, parse_env_kwargs, split_hyperparams
 from agents.models import load_model, parse_model_name
 from agents.runs import RunRecord
-from agents.shipping import ship
+from agents.shipping import PRIOR_SUFFIX, ship
 from agents.training import TrainConfig, plan_of, train
 from agents.vec_envs import close_quietly, make_vec_env
 from throw_env.errors import ConfigError
@@ -262,7 +262,8 @@ def test_old_records_without_a_status_read_as_they_ended(tmp_path):
     """Records written before ``status``: the shipped models' and the match sweep's say
     ``interrupted: false`` and read as finished, having asked for the steps they did; nothing
     is rewritten."""
-    paths = sorted(MODELS.glob("*.json")) + sorted(ROOT.glob("sweeps/match/runs/*/record.json"))
+    paths = sorted(p for p in MODELS.glob("*.json") if not p.name.endswith(PRIOR_SUFFIX))
+    paths += sorted(ROOT.glob("sweeps/match/runs/*/record.json"))
     assert paths
     for path in paths:
         data = json.loads(path.read_text())
@@ -275,7 +276,7 @@ def test_old_records_without_a_status_read_as_they_ended(tmp_path):
 
 
 def test_an_old_interrupted_record_reads_as_interrupted(tmp_path):
-    data = json.loads(sorted(MODELS.glob("*.json"))[0].read_text())
+    data = json.loads(sorted(MODELS.glob("*.zip"))[0].with_suffix(".json").read_text())
     (tmp_path / "record.json").write_text(json.dumps({**data, "interrupted": True}))
     record = RunRecord.load(tmp_path / "record.json")
     assert record.status == "interrupted" and not record.finished
