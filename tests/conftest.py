@@ -1,12 +1,13 @@
 """Shared fixtures and helpers. Every path is absolute, from this file: the suite passes from
-any working directory. Rendering is headless: MUJOCO_GL must be set before mujoco is imported."""
+any working directory, and runs in a scratch one (nothing lands in the folder it starts from).
+Rendering is headless: MUJOCO_GL must be set before mujoco is imported."""
 
 import os
 import shutil
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -14,6 +15,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 import numpy as np
 import pytest
+from hypothesis.configuration import set_hypothesis_home_dir
 
 from throw_env.assets import MODEL_PATH
 from throw_env.throw_arm_v0 import _OBS
@@ -21,11 +23,26 @@ from throw_env.throw_arm_v0 import _OBS
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = ROOT / "scripts"
 MODELS = ROOT / "models"
+# Hypothesis's example database and cache in the repository's own .hypothesis/ (gitignored),
+# whatever the working directory: it writes them while collecting, before any fixture runs.
+set_hypothesis_home_dir(ROOT / ".hypothesis")
 #: The observation's hand position and velocity: the native vector env's held steps compute
 #: them in NumPy (throw_env.held_swings.arm_state), equal to MuJoCo's to about 1e-16 m, m/s.
 HAND = np.zeros(len(_OBS), dtype=bool)
 HAND[_OBS["hand_x"] : _OBS["hand_vz"] + 1] = True
 HAND_ATOL = 1e-12
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _scratch_working_folder(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """Run the suite from a scratch folder: what a test or MuJoCo writes relative to the working
+    directory (MuJoCo's log, ``MUJOCO_LOG.TXT``, on the warning a provoked blow-up raises) lands
+    there, not in the folder pytest was started from."""
+    folder = tmp_path_factory.mktemp("cwd")
+    started_in = Path.cwd()
+    os.chdir(folder)
+    yield folder
+    os.chdir(started_in)
 
 
 @pytest.fixture(scope="session")
