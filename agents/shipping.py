@@ -106,7 +106,7 @@ def ship_prior(run_dir: Path, models_dir: Path = SHIP_DIR) -> Path:
 
     Raises:
         ConfigError: for a run that has not finished (no ``done.json``: its evaluation is not
-            written), or whose prior is not one.
+            written), or whose ``done.json`` or prior is not one.
     """
     from agents.empirical_bayes import PRIOR_FILE, load_prior
 
@@ -118,13 +118,19 @@ def ship_prior(run_dir: Path, models_dir: Path = SHIP_DIR) -> Path:
             "only (resume its sweep to finish it)"
         )
     done = read_json(done_path, "sweep run record")
+    method = done.get("method") if isinstance(done, dict) else None
+    if not isinstance(method, str) or not method:
+        raise ConfigError(
+            f"{portable_path(done_path)} names no method ({method!r}): it is not a sweep run's "
+            "done.json as agents.sweep writes it"
+        )
     load_prior(run_dir / PRIOR_FILE)  # refuses a file that is not a prior, naming it
     record = read_json(run_dir / PRIOR_FILE, "empirical-Bayes prior")
     record["run"] = {
         "folder": portable_path(run_dir),
         **{key: done.get(key) for key in ("method", "seed", "commit", "train_seconds")},
     }
-    stem = f"{PRIOR_ENV_ID}__{done['method']}"
+    stem = f"{PRIOR_ENV_ID}__{method}"
     target = Path(models_dir) / f"{stem}{PRIOR_SUFFIX}"
     target.parent.mkdir(parents=True, exist_ok=True)
     if target.exists():

@@ -319,6 +319,10 @@ def test_an_unfinished_run_or_a_folder_that_is_no_run_ships_nothing(
         ship(unfinished, models)
     with pytest.raises(ConfigError, match=r"empty has neither record.json .* nor prior.json"):
         ship(tmp_path / "empty", models)
+    (unfinished / "done.json").write_text("[]")  # not a sweep run's record
+    with pytest.raises(ConfigError, match=r"done.json names no method \(None\)"):
+        ship(unfinished, models)
+    (unfinished / "done.json").unlink()
     by_script = run_script("ship.py", "--run", str(unfinished), cwd=tmp_path)
     assert by_script.returncode == 2 and by_script.stderr.count("\n") == 1  # one line, no traceback
     assert "has no done.json" in by_script.stderr
