@@ -57,7 +57,8 @@ def ship(run_dir: Path, models_dir: Path = SHIP_DIR) -> Path:
         The shipped model's (or prior's) path.
 
     Raises:
-        ConfigError: if the run folder has no model or record (or prior).
+        ConfigError: if the run folder has no model or record (or prior), or its record says
+            the run did not finish.
         ValueError: for a record that cannot be read.
     """
     # imported here: it loads the match envs and the sweep, which training need not
@@ -72,6 +73,10 @@ def ship(run_dir: Path, models_dir: Path = SHIP_DIR) -> Path:
             f"{PRIOR_FILE} (an empirical-Bayes sweep run's): nothing to ship"
         )
     record = RunRecord.load(run_dir / "record.json")
+    if not record.finished:  # a run cut short or crashed never ships as if it had finished
+        raise ConfigError(
+            f"run folder {portable_path(run_dir)} is {record.status!r}: ship a finished run only"
+        )
     if not (run_dir / "model.zip").is_file():
         raise ConfigError(f"run folder {portable_path(run_dir)} has no model.zip to ship")
     models_dir.mkdir(parents=True, exist_ok=True)

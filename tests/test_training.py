@@ -366,6 +366,16 @@ def _run_folder(folder: Path, finished_at: str, content: bytes) -> Path:
     return folder
 
 
+@pytest.mark.parametrize("status", ["interrupted", "failed"])
+def test_a_run_that_did_not_finish_is_not_shipped(tmp_path, status):
+    folder = _run_folder(tmp_path / "run", "2026-01-02 03:04", b"model")
+    record = RunRecord.load(folder / "record.json")
+    dataclasses.replace(record, status=status).save(folder / "record.json")
+    with pytest.raises(ConfigError, match=f"run is {status!r}: ship a finished run only"):
+        ship(folder, tmp_path / "models")
+    assert not (tmp_path / "models").exists()
+
+
 def test_shipping_archives_the_replaced_model_under_when_it_was_trained(tmp_path):
     """The replaced model's archive name is its record's finished_at, not the file's mtime (a
     copy or a checkout resets that); a second model trained in the same minute gets -2, and
