@@ -82,15 +82,9 @@ def ship(run_dir: Path, models_dir: Path = SHIP_DIR) -> Path:
     models_dir.mkdir(parents=True, exist_ok=True)
     stem = shipped_name(record.env_id, record.algo, record.env_kwargs)
     target = models_dir / f"{stem}.zip"
-    suffixes = (".zip", ".json", ".evaluations.npz")
     if target.exists():
-        archive = models_dir / "archive"
-        archive.mkdir(exist_ok=True)
-        name = _free_name(archive, f"{stem}__{_archive_tag(models_dir / f'{stem}.json', target)}")
-        for suffix in suffixes:
-            old = models_dir / f"{stem}{suffix}"
-            if old.exists():
-                shutil.move(old, archive / f"{name}{suffix}")
+        tag = _archive_tag(models_dir / f"{stem}.json", target)
+        _archive(models_dir, stem, tag, (".zip", ".json", ".evaluations.npz"))
     shutil.copy2(run_dir / "model.zip", target)
     shutil.copy2(run_dir / "record.json", models_dir / f"{stem}.json")
     if (run_dir / "evaluations.npz").is_file():
@@ -139,13 +133,11 @@ def ship_prior(run_dir: Path, models_dir: Path = SHIP_DIR) -> Path:
     target = Path(models_dir) / f"{stem}{PRIOR_SUFFIX}"
     target.parent.mkdir(parents=True, exist_ok=True)
     if target.exists():
-        archive = target.parent / "archive"
-        archive.mkdir(exist_ok=True)
         try:
             tag = str(read_json(target, "shipped prior")["run"]["commit"])
         except (ConfigError, KeyError, TypeError):  # not a shipped prior's record
-            tag = time.strftime("%Y%m%d-%H%M%S", time.localtime(target.stat().st_mtime))
-        shutil.move(target, archive / f"{_free_name(archive, f'{stem}__{tag}')}{PRIOR_SUFFIX}")
+            tag = _modified(target)
+        _archive(target.parent, stem, tag, (PRIOR_SUFFIX,))
     write_atomically(target, json.dumps(record, indent=1))
     return target
 
@@ -157,7 +149,24 @@ def _archive_tag(record: Path, model: Path) -> str:
         finished = RunRecord.load(record).finished_at
         return time.strftime("%Y%m%d-%H%M", time.strptime(finished, "%Y-%m-%d %H:%M"))
     except ValueError:  # no record, a malformed one, or no finished_at in it
-        return time.strftime("%Y%m%d-%H%M%S", time.localtime(model.stat().st_mtime))
+        return _modified(model)
+
+
+def _modified(path: Path) -> str:
+    """``path``'s modification time, ``YYYYmmdd-HHMMSS``."""
+    return time.strftime("%Y%m%d-%H%M%S", time.localtime(path.stat().st_mtime))
+
+
+def _archive(models_dir: Path, stem: str, tag: str, suffixes: tuple[str, ...]) -> None:
+    """Move the shipped ``{stem}{suffix}`` files of ``models_dir`` to ``models_dir/archive/``
+    as ``{stem}__{tag}{suffix}`` (:func:`_free_name`: never over another)."""
+    archive = models_dir / "archive"
+    archive.mkdir(exist_ok=True)
+    name = _free_name(archive, f"{stem}__{tag}")
+    for suffix in suffixes:
+        old = models_dir / f"{stem}{suffix}"
+        if old.exists():
+            shutil.move(old, archive / f"{name}{suffix}")
 
 
 def _free_name(folder: Path, stem: str) -> str:
