@@ -330,7 +330,18 @@ def load_prior(path: Path, settings: dict[str, int] | None = None) -> list[Compo
         ConfigError: for a file that is not such a prior, or (given ``settings``) one fitted
             with other settings, naming both.
     """
-    record = read_json(Path(path), "empirical-Bayes prior")
+    return prior_components(read_json(Path(path), "empirical-Bayes prior"), path, settings)
+
+
+def prior_components(
+    record: Any, path: Path, settings: dict[str, int] | None = None
+) -> list[Component]:
+    """The components of a prior's ``record`` as read from ``path`` (:func:`load_prior`, for a
+    caller that needs the record's other fields too).
+
+    Raises:
+        ConfigError: as :func:`load_prior`.
+    """
     try:
         saved, components = (
             record["settings"],

@@ -107,7 +107,7 @@ def ship_prior(run_dir: Path, models_dir: Path = SHIP_DIR) -> Path:
         ConfigError: for a run that has not finished (no ``done.json``: its evaluation is not
             written), or whose ``done.json`` or prior is not one.
     """
-    from agents.empirical_bayes import PRIOR_FILE, load_prior
+    from agents.empirical_bayes import PRIOR_FILE, prior_components
 
     run_dir = Path(run_dir)
     done_path = run_dir / "done.json"
@@ -123,8 +123,8 @@ def ship_prior(run_dir: Path, models_dir: Path = SHIP_DIR) -> Path:
             f"{portable_path(done_path)} names no method ({method!r}): it is not a sweep run's "
             "done.json as agents.sweep writes it"
         )
-    load_prior(run_dir / PRIOR_FILE)  # refuses a file that is not a prior, naming it
     record = read_json(run_dir / PRIOR_FILE, "empirical-Bayes prior")
+    prior_components(record, run_dir / PRIOR_FILE)  # refuses a file that is not a prior
     record["run"] = {
         "folder": portable_path(run_dir),
         **{key: done.get(key) for key in ("method", "seed", "commit", "train_seconds")},

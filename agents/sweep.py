@@ -345,9 +345,7 @@ def _plan_runs(config: SweepConfig) -> list[RunSpec]:
     seeds = list(dict.fromkeys(validation.integer("seed", s, minimum=0) for s in config.seeds))
     if not seeds:
         raise ConfigError("seeds = (): give at least one seed")
-    if config.timesteps is not None and any(
-        METHODS[name].kind == "empirical_bayes" for name in config.methods
-    ):
+    if any(METHODS[name].kind == "empirical_bayes" for name in config.methods):
         _check_prior_budget(config.timesteps)
     runs = []
     for name in dict.fromkeys(config.methods):
@@ -461,13 +459,14 @@ def _check_prior_budget(timesteps: int | None) -> None:
 def _fit_prior(spec: RunSpec, run_dir: Path) -> tuple[Path, float]:
     """An empirical-Bayes run's prior in ``run_dir`` (fitted unless a finished fit with the
     same settings is there) and the seconds its fit took."""
-    from agents.empirical_bayes import PRIOR_FILE, collect, fit, load_prior, save_prior
+    from agents.empirical_bayes import PRIOR_FILE, collect, fit, prior_components, save_prior
 
     settings = prior_settings(spec)
     path = run_dir / PRIOR_FILE
     if path.is_file():
-        load_prior(path, settings)  # refuses one fitted otherwise
-        return path, float(read_json(path, "empirical-Bayes prior").get("seconds", 0.0))
+        record = read_json(path, "empirical-Bayes prior")
+        prior_components(record, path, settings)  # refuses one fitted otherwise
+        return path, float(record.get("seconds", 0.0))
     _check_prior_budget(spec.timesteps)
     t0 = time.time()
     components = fit(collect(settings["seed"], settings["robots"], settings["throws"]))
