@@ -60,7 +60,14 @@ from typing import Any
 
 import numpy as np
 
-from agents.match import CONTEXT_NAMES, HISTORY_NAMES, OFFSET_SCALE, ThrowArmMatchEnv
+from agents.match import (
+    CONTEXT_NAMES,
+    HISTORY_NAMES,
+    OFFSET_SCALE,
+    RELEASE_NAMES,
+    RELEASE_SCALES,
+    ThrowArmMatchEnv,
+)
 from baselines.arm_params import ArmParams
 from baselines.kinematics import forward_kinematics, jacobian
 from baselines.planning import ThrowPlan, ThrowPlanner, physics_of, release_shift
@@ -106,8 +113,9 @@ def sensitivities(
 class PastThrow:
     """One past throw of a match as the classical update reads it: its target (m), the
     sensitivities ``s`` (m) and ``t`` (m/s) of its landing there (:func:`sensitivities`), its
-    speed change ``sigma`` and release shift ``tau`` (s) as applied, and its landing offset
-    along x (m, landing minus target)."""
+    speed change ``sigma`` and release shift ``tau`` (s) as applied, its landing offset
+    along x (m, landing minus target), and, from a match with ``release_state``, its release
+    errors ``(e, l, a)`` (fraction, s, rad: :func:`agents.match.release_errors`)."""
 
     target_x: float
     target_z: float
@@ -116,6 +124,7 @@ class PastThrow:
     sigma: float
     tau: float
     offset: float
+    release: tuple[float, float, float] | None = None
 
 
 class NewtonAdaptivePolicy:
@@ -171,8 +180,15 @@ class NewtonAdaptivePolicy:
         self._n_context = len(CONTEXT_NAMES)
         self._n_entry = len(HISTORY_NAMES)
         self._index = {name: i for i, name in enumerate(HISTORY_NAMES)}
-        #: Entries of one observation: the context, then ``history`` past throws.
-        self.observation_size = self._n_context + self.history * self._n_entry
+        #: Where past throw ``j``'s release entries start (None: the match has none).
+        self._release_start = (
+            match.names.index(f"past0/{RELEASE_NAMES[0]}")
+            if match.release_state and self.history
+            else None
+        )
+        #: Entries of one observation: the context, then ``history`` past throws (then, with
+        #: the match's ``release_state``, their release entries, which this policy ignores).
+        self.observation_size = int(match.match_size)
 
     @functools.lru_cache(maxsize=4096)  # noqa: B019  (a policy lives as long as its cache)
     def sensitivity(self, target_x: float, target_z: float) -> tuple[float, float]:
@@ -189,7 +205,8 @@ class NewtonAdaptivePolicy:
                 f"observation has shape {a.shape}: NewtonAdaptivePolicy reads its match's "
                 f"observation, shape ({self.observation_size},) (the context "
                 f"{list(CONTEXT_NAMES)}, then {self.history} past throws of "
-                f"{len(HISTORY_NAMES)} entries)"
+                f"{len(HISTORY_NAMES)} entries, then their release entries if the match has "
+                "release_state)"
             )
         if not np.all(np.isfinite(a)):
             bad = [int(k) for k in np.nonzero(~np.isfinite(a))[0]]
@@ -231,6 +248,11 @@ class NewtonAdaptivePolicy:
                 continue  # not thrown yet, or it never came down through the target's height
             target_x, target_z = float(entry[i["target_x"]]), float(entry[i["target_z"]])
             s, t = self.sensitivity(target_x, target_z)
+            release = None
+            if self._release_start is not None:
+                at = self._release_start + j * len(RELEASE_NAMES)
+                e, late, a = obs[at : at + len(RELEASE_NAMES)] / np.array(RELEASE_SCALES)
+                release = (float(e), float(late), float(a))
             out.append(
                 PastThrow(
                     target_x=target_x,
@@ -243,6 +265,7 @@ class NewtonAdaptivePolicy:
                         float(entry[i["time"]]) * self.max_time_change, self.control_dt
                     ),
                     offset=float(entry[i["offset_x_cm"]]) / OFFSET_SCALE,
+                    release=release,
                 )
             )
         return out

@@ -36,7 +36,7 @@ from agents.shipping import PRIOR_SUFFIX
 from baselines.evaluation import Summary, rollout
 from baselines.policy import AnalyticThrowPolicy
 from throw_env import hurocup, validation
-from throw_env.errors import settings_check
+from throw_env.errors import ConfigError, settings_check
 from throw_env.perturbations import Condition
 from throw_env.recording import RerunRecorder
 from throw_env.throw_arm_basket_v0 import BASKET_DISTANCE_RANGES
@@ -141,6 +141,27 @@ def basket_comparison(episodes: int, workers: int, models: list[Path]) -> list[l
     return rows
 
 
+def prior_method(path: Path) -> str:
+    """The empirical-Bayes method (of ``agents.sweep.METHODS``) a shipped prior plays as: the
+    one its ``run`` record names (:func:`agents.shipping.ship_prior`), else the plain update.
+
+    Raises:
+        ConfigError: for a record that names a method that is not an empirical-Bayes one.
+    """
+    from agents.files import read_json
+    from agents.sweep import METHODS
+
+    run = read_json(path, "shipped prior").get("run") or {}
+    method = run.get("method", "empirical_bayes_adaptive") if isinstance(run, dict) else None
+    if method not in METHODS or METHODS[method].kind != "empirical_bayes":
+        empirical = [name for name, m in METHODS.items() if m.kind == "empirical_bayes"]
+        raise ConfigError(
+            f"{path.name} says it was fitted by method {method!r}: a prior plays as one of "
+            f"{empirical}"
+        )
+    return str(method)
+
+
 def match_comparison(
     matches: int, models: list[Path], priors: Sequence[Path] = ()
 ) -> list[list[str]]:
@@ -167,7 +188,7 @@ def match_comparison(
                 ("classical adaptive with the arc hold", "arc_hold_adaptive_basket", None)
             )
         if task == "throw":
-            entries += [(prior.name, "empirical_bayes_adaptive", prior) for prior in priors]
+            entries += [(prior.name, prior_method(prior), prior) for prior in priors]
         for model in models:
             record = model_record(model)
             method = match_method_of(record.get("env_kwargs") or {}, record.get("algo", "sac"))

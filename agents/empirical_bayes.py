@@ -44,6 +44,28 @@ angle and time are left as planned: the fitted response to a release shift is ab
 when this was designed (on the tuning matches). The first throw is the static baseline's: the
 mean over training robots is no better a first guess there (their biases are skewed).
 
+The release-aware update (``fit(..., release=True)``; the sweep method
+``empirical_bayes_release``). A robot's miss is nearly all in how it releases: over 300
+realistic training throws the release's speed error, lateness and direction error against the
+plan (:func:`agents.match.release_errors`) explain 98.8 % of the miss's variance, and a robot's
+speed error on its first throw correlates 0.90 with its mean over the next four
+(docs/results.md). A match with ``release_state=True`` shows these for each past throw, and
+this update reads them as three more outputs of the same robot. Per throw,
+
+    r_k = phi_k^T theta_r + eps_r,         e_k = psi_k^T theta_e + eps_e,
+    l_k = theta_l + eps_l,                 a_k = psi_k^T theta_a + eps_a,
+    psi_k = (1, x_k - x_c, z_k - z_c),
+
+``e`` the speed error (fraction), ``l`` the lateness (s) and ``a`` the direction error (rad).
+``theta = (theta_r, theta_e, theta_l, theta_a)`` (:data:`RELEASE_FEATURES`, 12 entries) is
+Gaussian per preset, jointly, so the release a robot shows moves the belief about its miss
+through the prior's covariance; and each throw's four noises are correlated, ``eps_k ~ N(0,
+N)`` with ``N`` a 4 x 4 covariance fitted per preset (a throw released faster than the robot's
+mean lands further than its mean: their correlation is about 0.9). The fit is the same
+expectation-maximisation with ``N`` in place of ``s^2 I`` (:func:`fit_em_release`); the policy
+is the same, with the match's release entries in the evidence and the prediction ``phi^T
+m_r``. What this costs: nothing at the first throw, which is still the static baseline's.
+
 The design (and :data:`PRIOR_SCALES`) was chosen on the ``tuning`` matches of
 :data:`agents.sweep.EVAL_SETS`; the reports judge it on ``test`` as well.
 """
@@ -64,6 +86,7 @@ import agents
 from agents.adaptive import NewtonAdaptivePolicy
 from agents.conditions import MATCH_CONDITIONS
 from agents.files import check_writable, portable_path, read_json
+from agents.match import RELEASE_NAMES, RELEASE_SCALES
 from agents.match_report import iqm
 from agents.reporting import RESULTS_DIR, Provenance, markdown_table, write_atomically
 from agents.sweep import EVAL_SETS, match_env_kwargs
@@ -79,6 +102,17 @@ TRAINING_SEED_STRIDE = 10_000
 SPEED_SPREAD = 0.4
 #: The features' names, in order (module docstring).
 FEATURES = ("S", "T", "bias", "target_x", "target_z")
+#: The release-aware update's ``theta`` (module docstring): the miss's features, then the speed
+#: error's, the lateness's and the direction error's.
+RELEASE_FEATURES = (
+    *FEATURES,
+    *(f"speed_error/{n}" for n in ("bias", "target_x", "target_z")),
+    "late/bias",
+    *(f"angle_error/{n}" for n in ("bias", "target_x", "target_z")),
+)
+#: The outputs of one throw the release-aware update reads: the miss's residual ``r``, the
+#: speed error ``e``, the lateness ``l``, the direction error ``a`` (module docstring).
+RELEASE_OUTPUTS = ("r", "e", "l", "a")
 #: The prior's covariance scales (module docstring), chosen on the tuning matches: 1 alone made
 #: a damped robot's throws 2-5 miss by 2.1-2.9 mm for two training draws, these 1.7-2.4 mm.
 PRIOR_SCALES = (1.0, 4.0, 16.0, 64.0)
@@ -116,9 +150,10 @@ def features(
 class Throws:
     """Training throws, one row each: the robot (an index), its preset (an index into
     :data:`TRAINING_PRESETS`), the target ``(n, 2)`` (m), the sensitivities ``s``, ``t``, the
-    speed change as applied ``sigma``, the landing offset along x (m) and whether it came down
-    through the target's height; and the centre of the training env's target box ``(x_c,
-    z_c)`` (m), which the features are taken about."""
+    speed change as applied ``sigma``, the landing offset along x (m), whether it came down
+    through the target's height and its release errors ``(n, 3)`` (fraction, s, rad:
+    :func:`agents.match.release_errors`, zeros if never released); and the centre of the
+    training env's target box ``(x_c, z_c)`` (m), which the features are taken about."""
 
     robot: np.ndarray
     preset: np.ndarray
@@ -128,6 +163,7 @@ class Throws:
     sigma: np.ndarray
     offset: np.ndarray
     landed: np.ndarray
+    release: np.ndarray
     centre: tuple[float, float]
 
     def where(self, mask: np.ndarray) -> Throws:
@@ -139,10 +175,19 @@ def collect(seed: int, robots: int, throws: int) -> Throws:
     """Training throws: ``robots`` matches of ``throws`` throws on the training mixture (match
     ``i`` seeded ``seed * TRAINING_SEED_STRIDE + i``); the first throw of each is the static
     baseline's, the later ones carry a speed action drawn uniformly in +-:data:`SPEED_SPREAD`
-    (from a generator seeded ``seed``), no angle or time change."""
+    (from a generator seeded ``seed``), no angle or time change. The release errors are read
+    from the match's observation (``release_state=True``), as the policy reads them."""
     env = gym.make(
-        "ThrowArmMatch-v0", task="throw", preset=TRAINING_PRESETS, throws=throws, base="static"
+        "ThrowArmMatch-v0",
+        task="throw",
+        preset=TRAINING_PRESETS,
+        throws=throws,
+        base="static",
+        release_state=True,
     )
+    release_entries = [
+        cast(Any, env.unwrapped).names.index(f"past0/{name}") for name in RELEASE_NAMES
+    ]
     newton = NewtonAdaptivePolicy(env)
     rng = np.random.default_rng(seed)
     rows: list[tuple[float, ...]] = []
@@ -157,7 +202,8 @@ def collect(seed: int, robots: int, throws: int) -> Throws:
             landed = info["landed_at"] == "target"
             offset = float(info["landing_point"][0]) - target[0] if landed else np.nan
             sigma = info["correction"].speed_scale - 1.0
-            rows.append((i, preset, *target, s, t, sigma, offset, float(landed)))
+            release = obs[release_entries] / np.array(RELEASE_SCALES)
+            rows.append((i, preset, *target, s, t, sigma, offset, float(landed), *release))
     env.close()
     a = np.array(rows, dtype=float)
     return Throws(
@@ -169,6 +215,7 @@ def collect(seed: int, robots: int, throws: int) -> Throws:
         sigma=a[:, 6],
         offset=a[:, 7],
         landed=a[:, 8] > 0.5,
+        release=a[:, 9:12],
         centre=target_centre(env),
     )
 
@@ -177,7 +224,10 @@ def collect(seed: int, robots: int, throws: int) -> Throws:
 class Component:
     """One training preset's prior (module docstring): its weight, the speed response ``g`` and
     its curvature ``h``, ``theta``'s mean ``(5,)`` and covariance ``(5, 5)``, the scatter ``s``
-    (m), and the centre ``(x_c, z_c)`` (m) its features are taken about."""
+    (m), and the centre ``(x_c, z_c)`` (m) its features are taken about. The release-aware
+    update's also has ``noise``, the per-throw noise covariance ``N`` ``(4, 4)`` of
+    :data:`RELEASE_OUTPUTS` (m, 1, s, rad), and ``theta`` of :data:`RELEASE_FEATURES` (12);
+    ``scatter`` is then ``sqrt(N[0, 0])``."""
 
     weight: float
     gain: float
@@ -186,11 +236,21 @@ class Component:
     cov: np.ndarray
     scatter: float
     centre: tuple[float, float]
+    noise: np.ndarray | None = None
+
+    @property
+    def release(self) -> bool:
+        """Whether this is the release-aware update's component."""
+        return self.noise is not None
 
     @classmethod
     def from_record(cls, record: dict[str, Any]) -> Component:
-        """The component :meth:`as_record` wrote."""
-        return cls(
+        """The component :meth:`as_record` wrote.
+
+        Raises:
+            ValueError: for a mean, covariance or noise of the wrong shape.
+        """
+        component = cls(
             weight=float(record["weight"]),
             gain=float(record["gain"]),
             curvature=float(record["curvature"]),
@@ -198,7 +258,16 @@ class Component:
             cov=np.asarray(record["cov"], dtype=float),
             scatter=float(record["scatter"]),
             centre=(float(record["centre"][0]), float(record["centre"][1])),
+            noise=None if "noise" not in record else np.asarray(record["noise"], dtype=float),
         )
+        p = len(RELEASE_FEATURES if component.release else FEATURES)
+        shapes = {"mean": (p,), "cov": (p, p)}
+        if component.noise is not None:
+            shapes["noise"] = (len(RELEASE_OUTPUTS),) * 2
+        for name, shape in shapes.items():
+            if getattr(component, name).shape != shape:
+                raise ValueError(f"{name} has shape {getattr(component, name).shape}, not {shape}")
+        return component
 
     def as_record(self) -> dict[str, Any]:
         return {
@@ -209,6 +278,7 @@ class Component:
             "cov": self.cov.tolist(),
             "scatter": self.scatter,
             "centre": list(self.centre),
+            **({} if self.noise is None else {"noise": self.noise.tolist()}),
         }
 
 
@@ -271,13 +341,70 @@ def fit_em(
     return mu, cov, float(np.sqrt(s2))
 
 
+def release_design(
+    phi: np.ndarray, release: np.ndarray, residual: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The release-aware update's design ``X`` ``(4 n, 12)`` and outputs ``y`` ``(4 n,)`` of
+    ``n`` throws by one robot (module docstring), a throw's four rows together in the order of
+    :data:`RELEASE_OUTPUTS`: from its features ``phi`` ``(n, 5)``, release errors ``(n, 3)``
+    (fraction, s, rad) and residuals ``r`` ``(n,)`` (m)."""
+    n = len(phi)
+    psi = phi[:, FEATURES.index("bias") :]  # (1, x - x_c, z - z_c)
+    x = np.zeros((n, len(RELEASE_OUTPUTS), len(RELEASE_FEATURES)))
+    speed, late, angle = (
+        RELEASE_FEATURES.index(f"{n}/bias") for n in ("speed_error", "late", "angle_error")
+    )
+    x[:, 0, : len(FEATURES)] = phi
+    x[:, 1, speed : speed + 3] = psi
+    x[:, 2, late] = 1.0
+    x[:, 3, angle : angle + 3] = psi
+    y = np.column_stack((residual, release))
+    return x.reshape(-1, len(RELEASE_FEATURES)), y.reshape(-1)
+
+
+def fit_em_release(
+    groups: Sequence[tuple[np.ndarray, np.ndarray]], iterations: int = EM_ITERATIONS
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(mu, Sigma, N)`` of ``y_i = X_i theta_i + eps``, ``theta_i ~ N(mu, Sigma)``, each
+    throw's four noises ``~ N(0, N)`` and the throws' independent, from the groups ``(X_i,
+    y_i)`` of one robot each (:func:`release_design`), by expectation-maximisation from the
+    per-robot least-squares estimates."""
+    k = len(RELEASE_OUTPUTS)
+    p = groups[0][0].shape[1]
+    theta = np.array([np.linalg.lstsq(x, y, rcond=None)[0] for x, y in groups])
+    mu, cov = theta.mean(axis=0), np.cov(theta.T) + 1e-10 * np.eye(p)
+    noise = np.diag([1e-6, 1e-5, 1e-6, 1e-5])  # a start of the scale of each output
+    throws = sum(len(y) // k for _, y in groups)
+    for _ in range(iterations):
+        precision = np.linalg.inv(cov)
+        noise_inv = np.linalg.inv(noise)
+        means, covs, scatter = [], [], np.zeros((k, k))
+        for x, y in groups:
+            xs = x.reshape(-1, k, p)  # a throw's rows together
+            v = np.linalg.inv(precision + np.einsum("nop,oq,nqr->pr", xs, noise_inv, xs))
+            b = np.einsum("nop,oq,nq->p", xs, noise_inv, y.reshape(-1, k))
+            m = v @ (precision @ mu + b)
+            e = (y - x @ m).reshape(-1, k)
+            scatter += e.T @ e + np.einsum("nop,pr,nqr->oq", xs, v, xs)
+            means.append(m)
+            covs.append(v)
+        mu = np.mean(means, axis=0)
+        spread = np.sum([np.outer(m - mu, m - mu) + v for m, v in zip(means, covs, strict=True)], 0)
+        cov = spread / len(means) + 1e-14 * np.eye(p)
+        noise = scatter / throws + 1e-16 * np.eye(k)
+    return mu, cov, noise
+
+
+#: The least noise a component's outputs have (m for the miss; 1, s, rad for the release).
+NOISE_FLOOR = 1e-5
 #: A component needs this many training robots of its preset (a spread needs two).
 MIN_ROBOTS = 2
 
 
-def fit(throws: Throws) -> list[Component]:
+def fit(throws: Throws, release: bool = False) -> list[Component]:
     """One :class:`Component` per training preset with at least :data:`MIN_ROBOTS` robots in
-    ``throws`` (landed throws only), weighted by its share of those robots.
+    ``throws`` (landed throws only), weighted by its share of those robots; the release-aware
+    update's with ``release`` (module docstring).
 
     Raises:
         ValueError: if no preset has that many robots, or their throws cannot tell the speed
@@ -301,10 +428,24 @@ def fit(throws: Throws) -> list[Component]:
         phi = features(mine.target, mine.s, mine.t, throws.centre)
         gain, curvature = fit_gain(mine, phi)
         residual = mine.offset - speed_response(mine.s, mine.sigma, gain, curvature)
-        mean, cov, scatter = fit_em(_by_robot(mine, phi, residual))
         weight = counts[k] / robots
+        if release:
+            groups = [
+                release_design(phi[r], mine.release[r], residual[r])
+                for r in (mine.robot == robot for robot in np.unique(mine.robot))
+            ]
+            mean, cov, noise = fit_em_release(groups)
+            # each output's noise at least 1e-5 (m, 1, s, rad), as the plain update's scatter:
+            # a nominal robot's lateness is exactly 0, and a zero variance is no evidence
+            noise = noise + NOISE_FLOOR**2 * np.eye(len(RELEASE_OUTPUTS))
+            scatter = float(np.sqrt(noise[0, 0]))
+            components.append(
+                Component(weight, gain, curvature, mean, cov, scatter, throws.centre, noise)
+            )
+            continue
+        mean, cov, scatter = fit_em(_by_robot(mine, phi, residual))
         components.append(
-            Component(weight, gain, curvature, mean, cov, max(scatter, 1e-5), throws.centre)
+            Component(weight, gain, curvature, mean, cov, max(scatter, NOISE_FLOOR), throws.centre)
         )
     return components
 
@@ -365,17 +506,30 @@ class EmpiricalBayesPolicy(NewtonAdaptivePolicy):
     :func:`fit` (module docstring): it corrects the release speed only.
 
     Args:
-        env: a ThrowArmMatch-v0 env with ``base="static"`` (as for :class:`NewtonAdaptivePolicy`).
+        env: a ThrowArmMatch-v0 env with ``base="static"`` (as for :class:`NewtonAdaptivePolicy`),
+            and ``release_state=True`` for the release-aware update's components.
         components: :func:`fit`'s.
 
     Raises:
-        ConfigError: for an env that is not such a match, or no components.
+        ConfigError: for an env that is not such a match, no components, a mix of both
+            updates' components, or release-aware ones on a match without ``release_state``.
     """
 
     def __init__(self, env: Any, components: Sequence[Component]) -> None:
         super().__init__(env)
         if not components:
             raise ConfigError("components = []: fit the prior on training throws first")
+        kinds = {c.release for c in components}
+        if len(kinds) > 1:
+            raise ConfigError(
+                "components mix the release-aware update's and the plain one's: give one prior"
+            )
+        self.release = kinds.pop()
+        if self.release and not cast(Any, env.unwrapped).release_state:
+            raise ConfigError(
+                "a release-aware prior on a match with release_state=False: it reads each past "
+                "throw's release errors, so make the match with release_state=True"
+            )
         self.components = list(components)
         self.centre = components[0].centre  # the training env's, which the prior was fitted about
 
@@ -396,18 +550,26 @@ class EmpiricalBayesPolicy(NewtonAdaptivePolicy):
         s = np.array([p.s for p in past])
         sigmas = np.array([p.sigma for p in past])
         offsets = np.array([p.offset for p in past])
+        release = np.array([p.release for p in past]) if self.release else None
         log_w, predicted, gains = [], [], []
         for c in self.components:
             r = offsets - speed_response(s, sigmas, c.gain, c.curvature)
-            d = r - phi @ c.mean
+            if c.noise is None:
+                x, y, noise = phi, r, c.scatter**2 * np.eye(len(r))
+            else:
+                assert release is not None
+                x, y = release_design(phi, release, r)
+                noise = np.kron(np.eye(len(r)), c.noise)
+            d = y - x @ c.mean
             for scale in PRIOR_SCALES:
                 cov = scale * c.cov
-                k = phi @ cov @ phi.T + c.scatter**2 * np.eye(len(r))
+                k = x @ cov @ x.T + noise
                 _, log_det = np.linalg.slogdet(k)
                 solved = np.linalg.solve(k, d)
                 share = c.weight / len(PRIOR_SCALES)
                 log_w.append(np.log(share) - 0.5 * (log_det + d @ solved))
-                predicted.append(phi0 @ (c.mean + cov @ phi.T @ solved))
+                theta = c.mean + cov @ x.T @ solved
+                predicted.append(phi0 @ theta[: len(FEATURES)])
                 gains.append((c.gain, c.curvature))
         w = np.exp(np.array(log_w) - max(log_w))
         w /= w.sum()

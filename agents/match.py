@@ -8,7 +8,7 @@ one whole throw by the analytic baseline with a release correction, as in
 ``ThrowArmReleaseResidual-v0`` (``agents/residual.py``): a zero action throws exactly as the
 static baseline does.
 
-## Observation (``Box``, float64): ``4 + 1 + 8 * history`` entries
+## Observation (``Box``, float64): ``4 + 1 + 8 * history`` entries (and those below)
 | entries            | what                                                        | unit   |
 |--------------------|-------------------------------------------------------------|--------|
 | 0-1                | this throw's target ``(x, z)`` (the hoop's centre, basket)   | m      |
@@ -23,6 +23,16 @@ static baseline does.
 ``j = 0`` is the last throw; entries of throws not yet thrown are zeros. Offsets are in cm (so
 that a network sees misses of a few millimetres as numbers near 1, like the other entries) and
 clipped to +-:data:`OFFSET_BOUND`. ``MATCH_OBSERVATION_NAMES`` names every entry.
+
+With ``release_state=True`` ``3 * history`` entries follow the history: each past throw's
+release as the arm made it against the plan it tracked (:func:`release_errors`), last first,
+``past{j}/release_speed_error_pct`` (the ball's release speed over the plan's, less 1, %),
+``past{j}/release_late_ms`` (its release time less the plan's, ms) and
+``past{j}/release_angle_error_deg`` (its direction less the plan's, deg); zeros for a throw
+not yet thrown or never released, clipped to +-:data:`RELEASE_BOUNDS`. A robot's release
+errors persist from throw to throw and explain nearly all of its miss (docs/results.md), so
+they tell more about the robot than the landing offset alone:
+``agents.empirical_bayes``'s release-aware update reads them.
 
 With ``base="newton"`` three more entries follow: the classical update's action for this
 throw (:class:`agents.adaptive.NewtonAdaptivePolicy` on the entries above), ``base_speed``,
@@ -116,6 +126,12 @@ POINTS_SHAPING = 0.2
 HISTORY_NAMES = (
     "target_x", "target_z", "speed", "angle", "time", "offset_x_cm", "offset_z_cm", "landed"
 )  # fmt: skip
+#: A past throw's release entries with ``release_state=True`` (:func:`release_errors`).
+RELEASE_NAMES = ("release_speed_error_pct", "release_late_ms", "release_angle_error_deg")
+#: Their bounds (%, ms, deg): a release off by more is off.
+RELEASE_BOUNDS = (50.0, 200.0, 45.0)
+#: Their units per the fraction, s and rad :func:`release_errors` gives.
+RELEASE_SCALES = (100.0, 1000.0, 180.0 / math.pi)
 #: A history entry's landing offset (cm).
 OFFSET_ENTRIES = slice(HISTORY_NAMES.index("offset_x_cm"), HISTORY_NAMES.index("offset_z_cm") + 1)
 
@@ -125,10 +141,30 @@ def base_names(base: str) -> tuple[str, ...]:
     return {"static": (), "newton": BASE_NAMES, "arc_hold": BASE_NAMES + ARC_NAMES}[base]
 
 
-def observation_names(history: int) -> tuple[str, ...]:
-    """The names of a match observation's entries: context, then ``past{j}/{name}``."""
+def observation_names(history: int, release_state: bool = False) -> tuple[str, ...]:
+    """The names of a match observation's entries before the base's: context, then
+    ``past{j}/{name}``, then (``release_state``) ``past{j}/{release name}``."""
     past = tuple(f"past{j}/{n}" for j in range(history) for n in HISTORY_NAMES)
-    return CONTEXT_NAMES + past
+    release = tuple(f"past{j}/{n}" for j in range(history) for n in RELEASE_NAMES)
+    return CONTEXT_NAMES + past + (release if release_state else ())
+
+
+def release_errors(plan: Any, info: Mapping[str, Any]) -> tuple[float, float, float] | None:
+    """How a throw's release differed from the plan it tracked (a
+    :class:`baselines.planning.ThrowPlan`), from the throw's final ``info``: ``(e, l, a)``,
+    ``e = |v| / |v_plan| - 1`` the speed error (fraction), ``l = t - t_plan`` the lateness (s)
+    and ``a = atan2(v_z, v_x) - atan2(v_plan_z, v_plan_x)`` the direction error (rad), ``v``
+    the ball's velocity at release (m/s, ``info["release_velocity"]``); None if it was never
+    released. The plan has the throw's correction in it, so these are the robot's, not the
+    correction's."""
+    if "release_velocity" not in info:
+        return None
+    v, planned = np.asarray(info["release_velocity"]), np.asarray(plan.release_velocity)
+    return (
+        float(np.linalg.norm(v) / np.linalg.norm(planned) - 1.0),
+        float(info["release_time"]) - float(plan.release_time),
+        math.atan2(v[1], v[0]) - math.atan2(planned[1], planned[0]),
+    )
 
 
 MATCH_OBSERVATION_NAMES = observation_names(4)
@@ -142,6 +178,8 @@ class ThrowArmMatchEnv(gym.Env):
         throws: throws per match, 1 to ``agents.MAX_THROWS`` (100: the registered time limit
             covers every match).
         history: past throws in the observation (default: all but the current one).
+        release_state: whether the observation also holds each past throw's release errors
+            (module docstring).
         preset: a preset name, or a sequence of them to draw one from per match.
         perturbations: range overrides, as the envs take them, over every preset drawn.
         max_speed_change, max_angle_change, max_time_change, controller: the release
@@ -178,6 +216,7 @@ class ThrowArmMatchEnv(gym.Env):
         task: str = "throw",
         throws: int = 5,
         history: int | None = None,
+        release_state: bool = False,
         preset: str | Sequence[str] = "realistic",
         perturbations: dict[str, Any] | None = None,
         max_speed_change: float = 0.10,
@@ -209,6 +248,9 @@ class ThrowArmMatchEnv(gym.Env):
         self.history = validation.integer(
             "history", self.throws - 1 if history is None else history, minimum=0
         )
+        if not isinstance(release_state, bool):
+            raise ConfigError(f"release_state = {release_state!r}: give True or False")
+        self.release_state = release_state
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError(
                 f"render_mode = {render_mode!r}: ThrowArmMatch-v0 renders "
@@ -237,20 +279,31 @@ class ThrowArmMatchEnv(gym.Env):
         density = float(physics_of(throw_env).nominal_model.opt.density)
         for ranges in self._ranges.values():
             pert.check_air_density(ranges, density)
-        self.names = observation_names(self.history)
+        self.names = observation_names(self.history, release_state)
         context_space = cast(spaces.Box, self._residual.observation_space)
         context_low, context_high = context_space.low, context_space.high
         # (0 for the targets too: an entry of a throw not yet thrown is all zeros)
         entry_low = [0.0, 0.0, -1, -1, -1, -OFFSET_BOUND, -OFFSET_BOUND, 0]
         entry_high = [context_high[0], context_high[1], 1, 1, 1, OFFSET_BOUND, OFFSET_BOUND, 1]
-        self._low = np.array([*context_low, 0.0, *(entry_low * self.history)], dtype=np.float64)
+        release = self.history if release_state else 0
+        bound = list(RELEASE_BOUNDS)
+        self._low = np.array(
+            [*context_low, 0.0, *(entry_low * self.history), *([-b for b in bound] * release)],
+            dtype=np.float64,
+        )
         self._high = np.array(
             # (at least 1: a one-throw match's index is always 0, and a Box with low == high is
             # a degenerate bound)
-            [*context_high, float(max(self.throws - 1, 1)), *(entry_high * self.history)],
+            [
+                *context_high,
+                float(max(self.throws - 1, 1)),
+                *(entry_high * self.history),
+                *(bound * release),
+            ],
             dtype=np.float64,
         )
-        self._match_size = len(self._low)  # the entries before the base's
+        #: The entries of an observation before the base's (the context, history, release).
+        self.match_size = len(self._low)
         self._newton: Any = None
         if self.base != "static":
             from agents.adaptive import NewtonAdaptivePolicy  # it reads this env's layout
@@ -266,6 +319,8 @@ class ThrowArmMatchEnv(gym.Env):
         self.action_space = self._residual.action_space
         self._context: np.ndarray | None = None
         self._past: list[np.ndarray] = []
+        #: The match's past throws' release entries (``release_state``), last first.
+        self._releases: list[np.ndarray] = []
         #: The ``(lag rad, turn rate rad/s)`` of the match's released throws (base="arc_hold").
         self._arcs: list[tuple[float, float]] = []
         self._throw = 0
@@ -339,6 +394,7 @@ class ThrowArmMatchEnv(gym.Env):
     def start_match(self, context: np.ndarray) -> None:
         """Begin a match's history at its first throw's ``context`` (the robot drawn)."""
         self._context, self._past, self._arcs, self._throw = context, [], [], 0
+        self._releases = []
 
     def throw_action(self, action: Any) -> tuple[np.ndarray, np.ndarray | None]:
         """The residual env's action for the agent's ``action``, and the base's (None with
@@ -447,6 +503,10 @@ class ThrowArmMatchEnv(gym.Env):
              *np.clip(offset, -OFFSET_BOUND, OFFSET_BOUND), float(landed)]
         )  # fmt: skip
         self._past.insert(0, entry)
+        if self.release_state:
+            errors = release_errors(plan, info)
+            scaled = np.zeros(3) if errors is None else np.multiply(errors, RELEASE_SCALES)
+            self._releases.insert(0, np.clip(scaled, [-b for b in RELEASE_BOUNDS], RELEASE_BOUNDS))
         self._throw += 1
         info["throw"] = self._throw - 1
         info["match_preset"] = self._preset
@@ -460,13 +520,16 @@ class ThrowArmMatchEnv(gym.Env):
         return self._residual.render()
 
     def _match_observation(self) -> np.ndarray:
-        """The context and the history (the observation without the base's entries)."""
+        """The context, the history and its release entries (the observation without the base's
+        entries)."""
         assert self._context is not None
         parts: list[np.ndarray] = [self._context, np.array([min(self._throw, self.throws - 1)])]
         for j in range(self.history):
             parts.append(self._past[j] if j < len(self._past) else np.zeros(len(HISTORY_NAMES)))
+        for j in range(self.history if self.release_state else 0):
+            parts.append(self._releases[j] if j < len(self._releases) else np.zeros(3))
         obs = np.concatenate(parts).astype(np.float64)
-        n = self._match_size
+        n = self.match_size
         return np.clip(obs, self._low[:n], self._high[:n])
 
     def _observation(self) -> np.ndarray:

@@ -138,6 +138,9 @@ class Method:
     residual_scale: float = 1.0
     #: The match env's ``residual_gate`` (m) the method trains and plays with.
     residual_gate: float = 0.0
+    #: Whether the method plays matches with ``release_state=True`` (each past throw's release
+    #: errors in the observation); for an empirical-Bayes method, that it is release-aware.
+    release_state: bool = False
 
     @property
     def trained(self) -> bool:
@@ -181,6 +184,12 @@ METHODS: dict[str, Method] = {
     # (agents/empirical_bayes.py); its budget is in throws, like a match method's timesteps.
     "empirical_bayes_adaptive": Method(
         "learned prior over robots (empirical Bayes over the classical update)", "empirical_bayes"
+    ),
+    # The same, reading each past throw's release errors too (agents/empirical_bayes.py).
+    "empirical_bayes_release": Method(
+        "learned prior over robots and their releases (release-aware empirical Bayes)",
+        "empirical_bayes",
+        release_state=True,
     ),
     "learned_adaptive": Method(
         "learned adaptive (SAC, MLP over the history)", "match", env="ThrowArmMatch-v0", algo="sac"
@@ -433,11 +442,13 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
 
 def prior_settings(spec: RunSpec) -> dict[str, int]:
     """An empirical-Bayes run's fit: its seed, and its robots from its budget in throws
-    (``timesteps``; one match-env step is one throw) or the default."""
+    (``timesteps``; one match-env step is one throw) or the default; and ``release`` 1 for the
+    release-aware update (absent for the plain one, as its priors were written before it)."""
     from agents.empirical_bayes import TRAINING_ROBOTS, TRAINING_THROWS
 
     robots = TRAINING_ROBOTS if spec.timesteps is None else spec.timesteps // TRAINING_THROWS
-    return {"seed": spec.seed, "robots": robots, "throws": TRAINING_THROWS}
+    settings = {"seed": spec.seed, "robots": robots, "throws": TRAINING_THROWS}
+    return settings | ({"release": 1} if METHODS[spec.method].release_state else {})
 
 
 def _check_prior_budget(timesteps: int | None) -> None:
@@ -469,7 +480,8 @@ def _fit_prior(spec: RunSpec, run_dir: Path) -> tuple[Path, float]:
         return path, float(record.get("seconds", 0.0))
     _check_prior_budget(spec.timesteps)
     t0 = time.time()
-    components = fit(collect(settings["seed"], settings["robots"], settings["throws"]))
+    throws = collect(settings["seed"], settings["robots"], settings["throws"])
+    components = fit(throws, release=bool(settings.get("release")))
     seconds = time.time() - t0
     run_dir.mkdir(parents=True, exist_ok=True)
     save_prior(path, components, settings, seconds)
@@ -620,6 +632,7 @@ def evaluate_run(
                 "base": method.base,
                 "residual_scale": method.residual_scale,
                 "residual_gate": method.residual_gate,
+                "release_state": method.release_state,
             }
             if model is not None and method.kind == "match":
                 kwargs["history"] = match_history(model, method.base)

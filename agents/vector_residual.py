@@ -255,7 +255,7 @@ class MatchVectorEnv(VectorEnv):
         self.num_envs = self.inner.num_envs
         self.matches = [copy.copy(prototype) for _ in range(self.num_envs)]
         for match in self.matches:
-            match._past, match._arcs, match._np_random = [], [], None
+            match._past, match._arcs, match._releases, match._np_random = [], [], [], None
         self.max_episode_steps = max_episode_steps
         self.single_observation_space = prototype.observation_space
         self.single_action_space = prototype.action_space

@@ -15,11 +15,15 @@ import pytest
 from conftest import MODELS, ROOT, run_script
 
 import agents
+from agents.demo import prior_method
 from agents.empirical_bayes import (
     FEATURES,
     PRIOR_FILE,
     RECORD,
+    RELEASE_FEATURES,
     REPORT,
+    TRAINING_PRESETS,
+    TRAINING_THROWS,
     Component,
     EmpiricalBayesConfig,
     EmpiricalBayesPolicy,
@@ -28,10 +32,12 @@ from agents.empirical_bayes import (
     features,
     fit,
     fit_em,
+    fit_em_release,
     fit_gain,
     load_prior,
     main,
     play,
+    release_design,
     target_centre,
 )
 from agents.match_report import match_report
@@ -41,9 +47,11 @@ from agents.sweep import (
     METHODS,
     RunSpec,
     SweepConfig,
+    _fit_prior,
     evaluate_run,
     match_env_kwargs,
     plan_runs,
+    prior_settings,
     run_one,
     runs_to_do,
 )
@@ -73,7 +81,8 @@ def _population(
     phi = features(target, s, t, CENTRE)
     response = s * (gain * sigma + curvature * sigma**2)
     offset = response + np.sum(phi * theta[robot], axis=1) + noise * rng.standard_normal(n)
-    throws_ = Throws(robot, np.zeros(n, int), target, s, t, sigma, offset, np.ones(n, bool), CENTRE)
+    landed, release = np.ones(n, bool), np.zeros((n, 3))
+    throws_ = Throws(robot, np.zeros(n, int), target, s, t, sigma, offset, landed, release, CENTRE)
     return throws_, phi, mu, sd
 
 
@@ -102,9 +111,48 @@ def test_expectation_maximisation_recovers_the_population() -> None:
     np.testing.assert_allclose(np.sqrt(np.diag(cov)), sd, rtol=0.25)
 
 
+def test_expectation_maximisation_recovers_correlated_release_noise() -> None:
+    """The release-aware fit: theta of RELEASE_FEATURES per robot, and each throw's four noises
+    correlated (as a throw released fast lands long)."""
+    rng = np.random.default_rng(2)
+    robots, throws, p = 300, 10, len(RELEASE_FEATURES)
+    mu = rng.normal(0.0, 0.01, p)
+    sd = np.full(p, 0.005)
+    sds = np.array([0.001, 0.002, 0.001, 0.004])
+    corr = np.array([[1, 0.9, -0.5, 0], [0.9, 1, -0.4, 0], [-0.5, -0.4, 1, 0], [0, 0, 0, 1]])
+    noise = corr * np.outer(sds, sds)
+    groups = []
+    for _ in range(robots):
+        target = np.column_stack((rng.uniform(0.3, 0.45, throws), rng.uniform(0.05, 0.3, throws)))
+        phi = features(target, rng.uniform(0.3, 0.5, throws), rng.uniform(1.0, 2.0, throws), CENTRE)
+        x, _ = release_design(phi, np.zeros((throws, 3)), np.zeros(throws))
+        eps = rng.multivariate_normal(np.zeros(4), noise, throws).reshape(-1)
+        groups.append((x, x @ (mu + sd * rng.standard_normal(p)) + eps))
+    mean, cov, fitted = fit_em_release(groups, iterations=60)
+    np.testing.assert_allclose(np.sqrt(np.diag(fitted)), sds, rtol=0.1)
+    fitted_corr = fitted / np.outer(np.sqrt(np.diag(fitted)), np.sqrt(np.diag(fitted)))
+    np.testing.assert_allclose(fitted_corr, corr, atol=0.06)
+    # the outputs' biases, each within four standard errors of the population's (the target
+    # slopes are known far less well: the box is 15 cm by 25 cm)
+    biases = [RELEASE_FEATURES.index(n) for n in RELEASE_FEATURES if n.endswith("bias")]
+    np.testing.assert_array_less(np.abs(mean - mu)[biases], 4 * sd[biases] / np.sqrt(robots))
+
+
 @pytest.fixture(scope="module")
-def prior() -> list[Component]:
-    return fit(collect(seed=7, robots=12, throws=8))
+def training_throws() -> Throws:
+    """24 training robots, 8 per preset: the release-aware prior's 12 dimensions need more
+    than a handful (from 4 per preset it removes only about half of a damped robot's miss)."""
+    return collect(seed=7, robots=24, throws=8)
+
+
+@pytest.fixture(scope="module")
+def prior(training_throws: Throws) -> list[Component]:
+    return fit(training_throws)
+
+
+@pytest.fixture(scope="module")
+def release_prior(training_throws: Throws) -> list[Component]:
+    return fit(training_throws, release=True)
 
 
 def test_a_prior_from_real_throws_has_one_component_per_training_preset(
@@ -149,6 +197,45 @@ def test_the_policy_corrects_a_robot_that_loses_speed(
     obs, *_ = damped.step(np.zeros(3, np.float32))
     action = policy(obs)
     assert action[0] > 0 and action[1] == 0 and action[2] == 0  # faster, nothing else
+
+
+def test_the_release_aware_policy_corrects_a_damped_robot_from_its_releases(
+    release_prior: list[Component], prior: list[Component]
+) -> None:
+    assert [c.weight for c in release_prior] == [c.weight for c in prior]
+    for c in release_prior:
+        assert c.release and c.mean.shape == (len(RELEASE_FEATURES),)
+        assert c.noise is not None and np.all(np.linalg.eigvalsh(c.noise) > 0)
+    realistic = release_prior[TRAINING_PRESETS.index("realistic")]
+    assert realistic.noise is not None
+    sd = np.sqrt(np.diag(realistic.noise))
+    # a throw released faster than its robot's mean lands further than its mean
+    assert realistic.noise[0, 1] / (sd[0] * sd[1]) > 0.5
+    env = gym.make(
+        "ThrowArmMatch-v0",
+        **match_env_kwargs("held-out: joint damping 0.15 alone", "throw"),
+        release_state=True,
+    )
+    policy = EmpiricalBayesPolicy(env, release_prior)
+    learned, static = [], []
+    for seed in (11, 12):
+        learned += play(env, policy, seed)[1:]
+        static += play(env, lambda obs: np.zeros(3, np.float32), seed)[1:]
+    assert np.median(static) > 0.008
+    assert np.median(learned) < 0.5 * np.median(static)
+    env.close()
+
+
+def test_a_release_aware_prior_needs_the_matchs_release_state(
+    release_prior: list[Component], prior: list[Component], damped: gym.Env
+) -> None:
+    with pytest.raises(ConfigError, match="release_state=True"):
+        EmpiricalBayesPolicy(damped, release_prior)
+    with pytest.raises(ConfigError, match="mix"):
+        EmpiricalBayesPolicy(damped, [prior[0], release_prior[1]])
+    record = release_prior[0].as_record()
+    with pytest.raises(ValueError, match=r"noise has shape \(2, 2\)"):
+        Component.from_record({**record, "noise": [[1, 0], [0, 1]]})
 
 
 def test_too_few_training_robots_are_refused_naming_the_counts() -> None:
@@ -265,6 +352,30 @@ def test_a_budget_below_two_robots_is_refused_naming_it(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="timesteps = 12"):
         run_one(spec, str(tmp_path))  # and a run given one alone
     assert not any(tmp_path.iterdir())
+
+
+def test_a_release_aware_run_fits_its_own_prior_and_plays_with_the_release_state(
+    tmp_path: Path,
+) -> None:
+    """``empirical_bayes_release``: its prior is release-aware and says so in its settings, so
+    that neither method's run takes the other's prior for its own."""
+    spec = RunSpec("empirical_bayes_release", 0, 10 * TRAINING_THROWS, matches=1, throws=2)
+    settings = prior_settings(spec)
+    assert settings == {"seed": 0, "robots": 10, "throws": TRAINING_THROWS, "release": 1}
+    path, seconds = _fit_prior(spec, tmp_path)
+    assert seconds > 0 and all(c.release for c in load_prior(path, settings))
+    plain = dataclasses.replace(spec, method="empirical_bayes_adaptive")
+    with pytest.raises(ConfigError, match="'release': 1"):
+        load_prior(path, prior_settings(plain))
+    played = evaluate_run(METHODS[spec.method], path, 1, 2, ["realistic"])
+    assert np.all(np.isfinite(played["realistic"]["error"]))
+    assert prior_method(path) == "empirical_bayes_adaptive"  # no run record: the plain one's
+    record = json.loads(path.read_text())
+    path.write_text(json.dumps({**record, "run": {"method": spec.method}}))
+    assert prior_method(path) == spec.method  # as shipped: the method its run names
+    path.write_text(json.dumps({**record, "run": {"method": "static_baseline"}}))
+    with pytest.raises(ConfigError, match=r"fitted by method 'static_baseline'"):
+        prior_method(path)
 
 
 def test_the_report_gives_the_prior_its_seeds(

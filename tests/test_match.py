@@ -21,7 +21,7 @@ from gymnasium.utils.env_checker import check_env, data_equivalence
 import agents
 from agents.adaptive import NewtonAdaptivePolicy
 from agents.conditions import MATCH_CONDITIONS
-from agents.match import OFFSET_SCALE, ThrowArmMatchEnv, observation_names
+from agents.match import OFFSET_SCALE, RELEASE_NAMES, ThrowArmMatchEnv, observation_names
 from agents.models import load_model
 from agents.sweep import (
     EVAL_SETS,
@@ -99,6 +99,45 @@ def test_the_next_observation_shows_the_last_throws_offset_and_correction():
     assert obs[index["past0/target_x"]] == target[0] and obs[index["throw"]] == 1
     obs, _, _, _, _ = env.step(np.zeros(3))
     assert obs[index["past1/speed"]] == pytest.approx(0.5)  # the history shifts back
+
+
+def test_the_release_state_is_each_throws_release_against_its_plan():
+    """``release_state=True``: each past throw's release errors (agents.match.release_errors,
+    against the plan the throw tracked) follow the history, and change nothing else."""
+    plain: Any = gym.make("ThrowArmMatch-v0", preset="realistic", throws=3)
+    env: Any = gym.make("ThrowArmMatch-v0", preset="realistic", throws=3, release_state=True)
+    names = env.unwrapped.names
+    assert names[: len(plain.unwrapped.names)] == plain.unwrapped.names
+    assert names[len(plain.unwrapped.names) :] == tuple(
+        f"past{j}/{n}" for j in range(2) for n in RELEASE_NAMES
+    )
+    assert env.observation_space.shape == (len(names),)
+    obs, _ = env.reset(seed=3)
+    same, _ = plain.reset(seed=3)
+    release = [names.index(f"past0/{n}") for n in RELEASE_NAMES]
+    assert np.all(obs[release] == 0.0)  # nothing thrown yet
+    planner = env.unwrapped.residual.base_policy.planner
+    for action in (np.array([0.5, -0.2, 0.3]), np.zeros(3)):
+        target, start = obs[:2].copy(), obs[2:4].copy()
+        obs, _, _, _, info = env.step(action)
+        same, *_ = plain.step(action)
+        np.testing.assert_array_equal(obs[: len(same)], same)  # the same throws
+        # the plan the throw tracked, its correction in it
+        plan = planner.plan(target, start, correction=info["correction"])
+        v, planned = np.asarray(info["release_velocity"]), plan.release_velocity
+        expected = (
+            100 * (np.linalg.norm(v) / np.linalg.norm(planned) - 1),
+            1000 * (info["release_time"] - plan.release_time),
+            np.degrees(np.arctan2(v[1], v[0]) - np.arctan2(planned[1], planned[0])),
+        )
+        np.testing.assert_allclose(obs[release], expected, rtol=1e-12, atol=1e-12)
+        assert np.any(np.abs(obs[release]) > 1e-3)  # a realistic robot's release is off
+        assert env.observation_space.contains(obs)
+    nominal = gym.make("ThrowArmMatch-v0", preset="nominal", release_state=True)
+    nominal.reset(seed=3)
+    obs, *_ = nominal.step(np.zeros(3))
+    # the nominal robot releases as planned (to a hundredth of a percent or degree)
+    np.testing.assert_allclose(obs[release], 0.0, atol=0.01)
 
 
 def test_a_zero_correction_is_the_static_baseline():
@@ -280,6 +319,8 @@ def test_bad_match_arguments_are_refused():
         ThrowArmMatchEnv(throws=0)
     with pytest.raises(ValueError, match="base = 'oracle'"):
         ThrowArmMatchEnv(base="oracle")
+    with pytest.raises(ConfigError, match="release_state = 'yes'"):
+        ThrowArmMatchEnv(release_state="yes")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="preset = 'stormy'"):
         ThrowArmMatchEnv(preset=["nominal", "stormy"])
     with pytest.raises(ValueError, match="unknown keyword"):

@@ -95,7 +95,14 @@ def test_the_sb3_adapter_steps_as_dummy_vec_env() -> None:
     "settings",
     [
         {"task": "throw", "throws": 3},
-        {"task": "throw", "throws": 3, "base": "newton", "residual_gate": 0.002},
+        # with each past throw's release errors, before the base's entries
+        {
+            "task": "throw",
+            "throws": 3,
+            "base": "newton",
+            "residual_gate": 0.002,
+            "release_state": True,
+        },
         {
             "task": "basket",
             "throws": 2,
