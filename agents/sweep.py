@@ -820,6 +820,7 @@ def run_sweep(config: SweepConfig, argv: Sequence[str] | None = None) -> int:
     runs_dir = sweep_dir / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
     with _lock(sweep_dir):
+        check_finished(runs, runs_dir)  # a refused sweep changes nothing, sweep.json included
         provenance = Provenance.now(argv, script="scripts/sweep.py")
         manifest = sweep_dir / "sweep.json"
         history = read_json(manifest, "sweep manifest") if manifest.is_file() else {}
@@ -847,13 +848,11 @@ def runs_to_do(runs: Sequence[RunSpec], runs_dir: Path) -> list[RunSpec]:
     Raises:
         ConfigError: for a finished run made with other settings.
     """
+    check_finished(runs, runs_dir)  # before anything is moved
     todo = []
     for spec in runs:
         folder = runs_dir / spec.name
         if (folder / "done.json").is_file():
-            done = read_json(folder / "done.json", "finished run's record")
-            _check_same(spec, done, folder)
-            _check_same_world(done, folder)
             missing = missing_conditions(folder)
             if missing:
                 lacks = "; ".join(f"{name}: {', '.join(c)}" for name, c in missing.items())
@@ -873,6 +872,22 @@ def runs_to_do(runs: Sequence[RunSpec], runs_dir: Path) -> list[RunSpec]:
             print(f"moved the unfinished {spec.name} aside to {aside.name} ({why})", flush=True)
         todo.append(spec)
     return todo
+
+
+def check_finished(runs: Sequence[RunSpec], runs_dir: Path) -> None:
+    """Refuse a sweep whose finished runs in ``runs_dir`` cannot be its own, before anything is
+    written or moved.
+
+    Raises:
+        ConfigError: for a finished run made with other settings or on another simulator, or a
+            ``done.json`` that is not valid JSON.
+    """
+    for spec in runs:
+        folder = runs_dir / spec.name
+        if (folder / "done.json").is_file():
+            done = read_json(folder / "done.json", "finished run's record")
+            _check_same(spec, done, folder)
+            _check_same_world(done, folder)
 
 
 def _move_aside(folder: Path) -> Path:

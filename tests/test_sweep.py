@@ -12,7 +12,16 @@ import pytest
 from conftest import ROOT, SCRIPTS, signal_when
 
 from agents.match_report import REPORT_SETS, load_runs, match_report
-from agents.sweep import EVAL_SETS, RunSpec, SweepConfig, run_one, run_sweep, runs_to_do, throw_seed
+from agents.sweep import (
+    EVAL_SETS,
+    RunSpec,
+    SweepConfig,
+    plan_runs,
+    run_one,
+    run_sweep,
+    runs_to_do,
+    throw_seed,
+)
 from throw_env.errors import ConfigError
 
 
@@ -116,6 +125,15 @@ def test_a_finished_run_of_another_simulator_is_refused(finished_sweep):
     with pytest.raises(ConfigError, match=rf"finished at commit {first}, and the simulator"):
         runs_to_do([spec], sweep / "runs")
     assert done.is_file()
+    # nor does the sweep that asks for it: sweep.json does not gain its invocation
+    manifest = (sweep / "sweep.json").read_text()
+    config = SweepConfig(
+        methods=(spec.method,), seeds=(0,), matches=1, throws=2, out=sweep.parent, name=sweep.name
+    )
+    assert [s.name for s in plan_runs(config)] == [spec.name]
+    with pytest.raises(ConfigError, match=rf"finished at commit {first}"):
+        run_sweep(config)
+    assert (sweep / "sweep.json").read_text() == manifest
     done.write_text(json.dumps({**record, "commit": "0abc123-dirty"}))  # git cannot compare it
     assert runs_to_do([spec], sweep / "runs") == []
 
