@@ -2,7 +2,8 @@
 prior over robots learned from training robots instead of set by hand
 (``python scripts/empirical_bayes.py``; docs/results/empirical-bayes.md). As the sweep method
 ``empirical_bayes_adaptive`` (agents/sweep.py) a run fits one prior per seed into its folder's
-:data:`PRIOR_FILE` (docs/results/match-eb/match.md).
+:data:`PRIOR_FILE`; ``empirical_bayes_release`` is the release-aware update below
+(docs/results/match-ebr/match.md, both).
 
 Model. Throw ``k`` of a match by one robot, to target ``(x_k, z_k)`` with the speed change
 ``sigma_k`` applied, lands ``o_k`` (m, along x) from its target. With ``S_k`` and ``T_k`` the
