@@ -397,7 +397,7 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
     model_path = None
     train_seconds = 0.0
     if method.trained and _trained(spec, run_dir):  # training finished, the evaluation did not
-        model_path = _model_path(method, run_dir)
+        model_path = run_model_path(method, run_dir)
         train_seconds = read_json(run_dir / "record.json", "run record")["wall_time_s"]
     elif method.kind == "empirical_bayes":
         model_path, train_seconds = _fit_prior(spec, run_dir)
@@ -416,7 +416,7 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
         record = train(config, argv=argv)  # a failed training raises
         if not record.finished:
             raise KeyboardInterrupt(f"{spec.name}: training was {record.status}")
-        model_path = _model_path(method, run_dir)
+        model_path = run_model_path(method, run_dir)
         train_seconds = record.wall_time_s
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -506,7 +506,7 @@ def _add_conditions(spec: RunSpec, run_dir: Path) -> dict[str, Any]:
     each addition in ``done.json`` (the training and the earlier evaluations stay as they
     were). A run whose evaluation file of a set is missing lacks every condition of it."""
     method = METHODS[spec.method]
-    model_path = _model_path(method, run_dir)
+    model_path = run_model_path(method, run_dir)
     done = read_json(run_dir / "done.json", "finished run's record")
     seconds = 0.0
     for name, missing in missing_conditions(run_dir).items():
@@ -525,7 +525,7 @@ def _add_conditions(spec: RunSpec, run_dir: Path) -> dict[str, Any]:
     return done
 
 
-def _model_path(method: Method, run_dir: Path) -> Path | None:
+def run_model_path(method: Method, run_dir: Path) -> Path | None:
     """What a finished run learned: its SB3 model or its prior (None for a baseline)."""
     if method.kind == "empirical_bayes":
         from agents.empirical_bayes import PRIOR_FILE
@@ -597,17 +597,19 @@ def evaluate_run(
     throws: int,
     conditions: Sequence[str] | None = None,
     eval_set: str = "tuning",
+    first_seed: int | None = None,
 ) -> dict[str, Any]:
     """The matches of every condition (or of ``conditions``, names of :data:`MATCH_CONDITIONS`):
     ``{condition: {"error": [[m per throw]], "scored": ...}}`` (``scored`` on the basket only),
-    match ``k`` of every condition seeded ``EVAL_SETS[eval_set].seed + k`` whatever the method
-    (the same robots and targets for all).
+    match ``k`` of every condition seeded ``EVAL_SETS[eval_set].seed + k`` (or ``first_seed +
+    k``) whatever the method (the same robots and targets for all).
 
     Raises:
         ConfigError: for an ``eval_set`` not in :data:`EVAL_SETS`.
     """
     with settings_check():
-        first_seed = EVAL_SETS[validation.choice("eval_set", eval_set, list(EVAL_SETS))].seed
+        set_seed = EVAL_SETS[validation.choice("eval_set", eval_set, list(EVAL_SETS))].seed
+    first_seed = set_seed if first_seed is None else first_seed
     import gymnasium as gym
 
     from agents.models import load_model

@@ -5,6 +5,7 @@ sweep run's prior ships into models/ as the one there plays."""
 
 import dataclasses
 import json
+import re
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
@@ -40,6 +41,8 @@ from agents.empirical_bayes import (
     release_design,
     target_centre,
 )
+from agents.fresh_matches import FreshConfig
+from agents.fresh_matches import main as fresh_main
 from agents.match_report import match_report
 from agents.shipping import PRIOR_SUFFIX, ship
 from agents.sweep import (
@@ -389,6 +392,41 @@ def test_the_report_gives_the_prior_its_seeds(
     row = next(line for line in text.splitlines() if line.startswith("| learned prior over robots"))
     assert row.split("|")[2].strip() == "1"  # one seed, as a trained method's row counts them
     assert "s0: " in row
+
+
+def test_fresh_matches_play_every_run_on_matches_no_set_has(
+    eb_sweep: tuple[Path, RunSpec], tmp_path: Path
+) -> None:
+    """scripts/fresh_matches.py's check: each run on matches seeded FRESH_SEED + k, the paired
+    differences from the reference with intervals over matches; a bad setting writes nothing."""
+    sweep, spec = eb_sweep
+    out = tmp_path / "out"
+    config = FreshConfig(sweep=sweep, conditions=("realistic",), matches=3, reps=100, out=out)
+    text = fresh_main(config, argv=["--matches", "3"])
+    assert sorted(p.name for p in out.iterdir()) == ["fresh.json", "fresh.md"]
+    assert "Made by `python scripts/fresh_matches.py --matches 3`" in text
+    record = json.loads((out / "fresh.json").read_text())
+    errors = record["errors"]["realistic"]
+    assert set(errors) == {spec.name, "newton_adaptive__s0"}
+    assert np.asarray(errors[spec.name]).shape == (3, 5)
+    tuning = json.loads((sweep / "runs" / spec.name / "evaluation.json").read_text())
+    assert errors[spec.name][0][0] != tuning["realistic"]["error"][0][0]  # other matches
+    rows = record["summary"]["realistic"]
+    assert rows["newton_adaptive"]["less_reference"] == [0.0, 0.0, 0.0]
+    eb = rows["empirical_bayes_adaptive"]
+    low, high = eb["less_reference"][1:]
+    assert low <= eb["less_reference"][0] <= high
+    assert "over_static" not in eb  # the sweep has no static baseline's run
+    for change, named in (
+        ({"reference": "static_baseline"}, "reference = 'static_baseline'"),
+        ({"conditions": ("windy",)}, "condition = 'windy'"),
+        ({"matches": 1}, "matches"),
+        ({"sweep": tmp_path / "none"}, "no finished point-task run"),
+    ):
+        bad = dataclasses.replace(config, out=tmp_path / "bad", **change)
+        with pytest.raises(ConfigError, match=re.escape(named)):
+            fresh_main(bad)
+        assert not (tmp_path / "bad").exists()
 
 
 # --- Shipped ---------------------------------------------------------------------------------

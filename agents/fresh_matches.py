@@ -1,0 +1,266 @@
+"""A sweep's runs on fresh matches (``python scripts/fresh_matches.py``;
+docs/results/match-ebr/fresh.md).
+
+A sweep's two sets of 30 matches can disagree by more than its methods differ: under realistic
+robots the release-aware empirical-Bayes update gives 1.58 mm on the tuning matches and 1.18 on
+the test ones, and a design chosen while the test matches were also looked at is not judged by
+them alone. This check plays every finished run of the point task on matches that no run,
+design or setting has seen (match ``k`` of a condition seeded :data:`FRESH_SEED` ``+ k``, above
+every set of ``agents.sweep.EVAL_SETS``), more of them than a sweep plays, and gives each
+method's value with two intervals of another kind than the sweep report's:
+
+- a method's value is the median landing error of throws 2-5 over the matches (mm); a method
+  with training seeds gives the IQM of its seeds' values (``agents.match_report.iqm``);
+- the intervals are over matches: 95 % percentile bootstrap, resampling the matches (the same
+  resample for every method, so the comparison is paired) and recomputing every value on each,
+  for the difference from a reference method (the classical update by default) and for the
+  ratio to the static baseline. They say how much another set of as many matches would move a
+  number, for these training seeds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.conditions import MATCH_CONDITIONS
+from agents.files import check_writable, portable_path, read_json
+from agents.match_report import iqm
+from agents.reporting import RESULTS_DIR, Provenance, markdown_table, write_atomically
+from agents.sweep import EVAL_SETS, METHODS, SWEEPS_DIR, run_model_path, evaluate_run
+from throw_env import validation
+from throw_env.errors import ConfigError, settings_check
+
+#: Match ``k`` of a condition is seeded this plus ``k``: above every evaluation set's matches.
+FRESH_SEED = 5_000_000
+#: Throws per match (the sweeps' 5).
+THROWS = 5
+REPORT = "fresh.md"
+RECORD = "fresh.json"
+
+
+@dataclasses.dataclass
+class FreshConfig:
+    """A sweep's point-task runs on fresh matches (module docstring)."""
+
+    sweep: Path = SWEEPS_DIR / "match-ebr"
+    """the sweep folder (scripts/sweep.py --name)"""
+    conditions: tuple[str, ...] = ("realistic", "held-out: joint damping 0.15 alone")
+    """conditions to play (names of agents.conditions.MATCH_CONDITIONS)"""
+    matches: int = 100
+    """fresh matches per condition"""
+    reference: str = "newton_adaptive"
+    """the method every other is compared with (a method of the sweep)"""
+    reps: int = 2000
+    """bootstrap resamples of the matches"""
+    out: Path | None = None
+    """output folder (default: docs/results/<the sweep's name>); fresh.md and fresh.json"""
+
+    def out_dir(self) -> Path:
+        """Where the report goes."""
+        return RESULTS_DIR / Path(self.sweep).name if self.out is None else Path(self.out)
+
+
+def _runs(sweep: Path) -> list[dict[str, Any]]:
+    """The sweep's finished point-task runs: their ``done.json`` with ``folder`` added."""
+    runs = []
+    for done in sorted(Path(sweep, "runs").glob("*/done.json")):
+        record = read_json(done, "finished run's record")
+        method = record.get("method") if isinstance(record, dict) else None
+        if method in METHODS and METHODS[method].task == "throw":
+            runs.append({**record, "folder": done.parent})
+    return runs
+
+
+def check_config(config: FreshConfig) -> list[dict[str, Any]]:
+    """Refuse a bad setting before anything runs; the sweep's point-task runs.
+
+    Raises:
+        ConfigError: naming the value: a sweep without finished point-task runs, an unknown
+            condition, fewer than 2 matches, fewer than 100 resamples, a reference method the
+            sweep has no run of, or an output that cannot be written.
+    """
+    with settings_check():
+        for condition in config.conditions:
+            validation.choice("condition", condition, tuple(MATCH_CONDITIONS))
+        if not config.conditions:
+            raise ConfigError("conditions = (): give at least one")
+        validation.integer("matches", config.matches, minimum=2)
+        validation.integer("reps", config.reps, minimum=100)
+    runs = _runs(config.sweep)
+    if not runs:
+        raise ConfigError(
+            f"sweep = {portable_path(config.sweep)} has no finished point-task run "
+            "(runs/*/done.json): run scripts/sweep.py first"
+        )
+    methods = sorted({r["method"] for r in runs})
+    if config.reference not in methods:
+        raise ConfigError(f"reference = {config.reference!r}: the sweep has runs of {methods} only")
+    for name in (REPORT, RECORD):
+        check_writable(config.out_dir() / name, "out")
+    return runs
+
+
+def play(
+    config: FreshConfig, runs: Sequence[dict[str, Any]], progress: Callable[[str], None]
+) -> dict[str, dict[str, list[list[float]]]]:
+    """Every run's fresh matches: ``{condition: {run folder name: (matches, throws) errors,
+    m}}``."""
+    errors: dict[str, dict[str, list[list[float]]]] = {c: {} for c in config.conditions}
+    for run in runs:
+        method = METHODS[run["method"]]
+        path = run_model_path(method, Path(run["folder"]))
+        played = evaluate_run(
+            method, path, config.matches, THROWS, config.conditions, first_seed=FRESH_SEED
+        )
+        for condition in config.conditions:
+            errors[condition][Path(run["folder"]).name] = played[condition]["error"]
+        progress(f"{Path(run['folder']).name}: played")
+    return errors
+
+
+def _value(errors: Sequence[np.ndarray], index: np.ndarray) -> float:
+    """A method's value on the matches ``index``: the median of throws 2-5 (mm), the IQM over
+    its runs if it has several."""
+    per_run = np.array([np.median(e[index, 1:]) for e in errors]) * 1000.0
+    return float(per_run[0]) if len(per_run) == 1 else float(iqm(per_run, axis=0))
+
+
+def summarise(
+    errors: dict[str, dict[str, list[list[float]]]],
+    runs: Sequence[dict[str, Any]],
+    reference: str,
+    reps: int,
+) -> dict[str, dict[str, dict[str, Any]]]:
+    """Per condition and method: its value, its runs' own values (mm), and the differences from
+    ``reference`` and ratios to the static baseline with their intervals over matches (module
+    docstring; ``numpy.random.default_rng(0)``, no global seeding)."""
+    by_method: dict[str, list[str]] = {}
+    for run in runs:
+        by_method.setdefault(run["method"], []).append(Path(run["folder"]).name)
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for condition, cell in errors.items():
+        arrays = {m: [np.asarray(cell[f]) for f in folders] for m, folders in by_method.items()}
+        n = len(next(iter(cell.values())))
+        every = np.arange(n)
+        rng = np.random.default_rng(0)
+        resamples = [rng.integers(0, n, n) for _ in range(reps)]
+        boot = {m: np.array([_value(a, i) for i in resamples]) for m, a in arrays.items()}
+        out[condition] = {}
+        for method, a in arrays.items():
+            value = _value(a, every)
+            row: dict[str, Any] = {
+                "value": value,
+                "per_run": [_value([e], every) for e in a],
+                "seeds": len(a),
+            }
+            diff = boot[method] - boot[reference]
+            row["less_reference"] = [value - _value(arrays[reference], every)] + list(
+                np.percentile(diff, [2.5, 97.5])
+            )
+            if "static_baseline" in arrays:
+                ratio = boot[method] / boot["static_baseline"]
+                row["over_static"] = [value / _value(arrays["static_baseline"], every)] + list(
+                    np.percentile(ratio, [2.5, 97.5])
+                )
+            out[condition][method] = row
+    return out
+
+
+def report(
+    summary: dict[str, dict[str, dict[str, Any]]], config: FreshConfig, provenance: Provenance
+) -> str:
+    """The markdown of :func:`summarise`'s ``summary``."""
+    ref = METHODS[config.reference].label
+    lines = [
+        "# A sweep's runs on fresh matches",
+        "",
+        provenance.block(),
+        "",
+        f"Sweep `{portable_path(config.sweep)}`, its point-task runs, each on {config.matches} "
+        f"fresh matches per condition: match k is seeded {FRESH_SEED:,} + k, which no run, "
+        "design or setting had played (the sweep's sets start at "
+        f"{min(s.seed for s in EVAL_SETS.values()):,}). The same matches for every method "
+        "(the same robot, targets, start poses and per-step noise). The method: "
+        "`agents/fresh_matches.py`'s docstring.",
+        "",
+        "Cells: median landing error of throws 2-5 (mm); a method with training seeds gives "
+        "the IQM of its seeds' values, then each seed's. Intervals are 95 % bootstrap "
+        f"intervals **over matches** ({config.reps:,} paired resamples of the matches): how "
+        "much another set of as many matches would move a number, for these training seeds "
+        "(not the sweep report's intervals over seeds).",
+    ]
+    for condition, rows in summary.items():
+        table = []
+        for method, row in rows.items():
+            d = row["less_reference"]
+            ratio = row.get("over_static")
+            table.append(
+                [
+                    METHODS[method].label,
+                    str(row["seeds"]),
+                    f"{row['value']:.2f}",
+                    ", ".join(f"{v:.2f}" for v in row["per_run"]) if row["seeds"] > 1 else "-",
+                    "-"
+                    if method == config.reference
+                    else f"{d[0]:+.2f} [{d[1]:+.2f}, {d[2]:+.2f}]",
+                    "-" if ratio is None else f"{ratio[0]:.3f} [{ratio[1]:.3f}, {ratio[2]:.3f}]",
+                ]
+            )
+        lines += [
+            "",
+            f"## {condition}",
+            "",
+            markdown_table(
+                [
+                    "method",
+                    "runs",
+                    "throws 2-5 (mm)",
+                    "per run",
+                    f"less {ref}",
+                    "over the static baseline",
+                ],
+                table,
+            ),
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def main(
+    config: FreshConfig,
+    progress: Callable[[str], None] | None = None,
+    argv: Sequence[str] | None = None,
+) -> str:
+    """Play the fresh matches, write ``fresh.md`` and ``fresh.json`` into the output folder (and
+    no other file) and return the markdown.
+
+    Raises:
+        ConfigError: for a bad setting (:func:`check_config`), before anything runs.
+    """
+    runs = check_config(config)
+    provenance = Provenance.now(argv, script="scripts/fresh_matches.py")
+    errors = play(config, runs, progress or (lambda text: None))
+    summary = summarise(errors, runs, config.reference, config.reps)
+    text = report(summary, config, provenance)
+    out = config.out_dir()
+    record = {
+        "study": "fresh-matches",
+        "provenance": dataclasses.asdict(provenance),
+        "config": {
+            **dataclasses.asdict(config),
+            "sweep": portable_path(config.sweep),
+            "out": portable_path(out),
+        },
+        "first_seed": FRESH_SEED,
+        "summary": summary,
+        "errors": errors,
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomically(out / RECORD, json.dumps(record, indent=1))
+    write_atomically(out / REPORT, text)
+    return text
