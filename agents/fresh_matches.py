@@ -32,7 +32,7 @@ from agents.conditions import MATCH_CONDITIONS
 from agents.files import check_writable, portable_path, read_json
 from agents.match_report import iqm
 from agents.reporting import RESULTS_DIR, Provenance, markdown_table, write_atomically
-from agents.sweep import EVAL_SETS, METHODS, SWEEPS_DIR, run_model_path, evaluate_run
+from agents.sweep import EVAL_SETS, METHODS, SWEEPS_DIR, evaluate_run, run_model_path
 from throw_env import validation
 from throw_env.errors import ConfigError, settings_check
 
@@ -137,9 +137,10 @@ def summarise(
     reference: str,
     reps: int,
 ) -> dict[str, dict[str, dict[str, Any]]]:
-    """Per condition and method: its value, its runs' own values (mm), and the differences from
-    ``reference`` and ratios to the static baseline with their intervals over matches (module
-    docstring; ``numpy.random.default_rng(0)``, no global seeding)."""
+    """Per condition and method: its value, its runs' own values (mm), its differences from every
+    other method (``less``) and from ``reference``, and its ratio to the static baseline, each
+    with its interval over matches (module docstring; ``numpy.random.default_rng(0)``, no
+    global seeding)."""
     by_method: dict[str, list[str]] = {}
     for run in runs:
         by_method.setdefault(run["method"], []).append(Path(run["folder"]).name)
@@ -159,10 +160,13 @@ def summarise(
                 "per_run": [_value([e], every) for e in a],
                 "seeds": len(a),
             }
-            diff = boot[method] - boot[reference]
-            row["less_reference"] = [value - _value(arrays[reference], every)] + list(
-                np.percentile(diff, [2.5, 97.5])
-            )
+            row["less"] = {
+                other: [value - _value(arrays[other], every)]
+                + list(np.percentile(boot[method] - boot[other], [2.5, 97.5]))
+                for other in arrays
+                if other != method
+            }
+            row["less_reference"] = row["less"].get(reference, [0.0, 0.0, 0.0])
             if "static_baseline" in arrays:
                 ratio = boot[method] / boot["static_baseline"]
                 row["over_static"] = [value / _value(arrays["static_baseline"], every)] + list(
@@ -228,6 +232,15 @@ def report(
                 table,
             ),
         ]
+        learned = [m for m, row in rows.items() if row["seeds"] > 1]
+        pairs = [
+            f"{METHODS[a].label} less {METHODS[b].label}: {d[0]:+.2f} [{d[1]:+.2f}, {d[2]:+.2f}]"
+            for i, a in enumerate(learned)
+            for b in learned[i + 1 :]
+            for d in [rows[a]["less"][b]]
+        ]
+        if pairs:
+            lines += ["", "Between the methods with training seeds (mm): " + "; ".join(pairs) + "."]
     return "\n".join(lines) + "\n"
 
 
