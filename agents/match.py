@@ -178,8 +178,6 @@ class ThrowArmMatchEnv(gym.Env):
         throws: throws per match, 1 to ``agents.MAX_THROWS`` (100: the registered time limit
             covers every match).
         history: past throws in the observation (default: all but the current one).
-        release_state: whether the observation also holds each past throw's release errors
-            (module docstring).
         preset: a preset name, or a sequence of them to draw one from per match.
         perturbations: range overrides, as the envs take them, over every preset drawn.
         max_speed_change, max_angle_change, max_time_change, controller: the release
@@ -197,6 +195,8 @@ class ThrowArmMatchEnv(gym.Env):
             fine-tunes the classical update within a tenth of the correction's range.
         residual_gate: the landing offset, m, at which the agent's part is at its full scale
             (>= 0; 0: always at it; module docstring).
+        release_state: whether the observation also holds each past throw's release errors
+            (module docstring).
         render_mode: ``None`` or ``"rgb_array"`` (module docstring).
         **env_kwargs: the throw env's other keyword arguments (``rules`` on the basket,
             reward weights, ...).
@@ -216,7 +216,6 @@ class ThrowArmMatchEnv(gym.Env):
         task: str = "throw",
         throws: int = 5,
         history: int | None = None,
-        release_state: bool = False,
         preset: str | Sequence[str] = "realistic",
         perturbations: dict[str, Any] | None = None,
         max_speed_change: float = 0.10,
@@ -229,6 +228,7 @@ class ThrowArmMatchEnv(gym.Env):
         correction_cost: float = 0.0,
         residual_scale: float = 1.0,
         residual_gate: float = 0.0,
+        release_state: bool = False,
         render_mode: str | None = None,
         **env_kwargs: Any,
     ):

@@ -180,6 +180,15 @@ def damped() -> Iterator[gym.Env]:
     env.close()
 
 
+def _later_throws(env: gym.Env, policy: EmpiricalBayesPolicy) -> tuple[list[float], list[float]]:
+    """Throws 2-5's errors (m) of matches 11 and 12 by ``policy`` and by the static baseline."""
+    learned, static = [], []
+    for seed in (11, 12):
+        learned += play(env, policy, seed)[1:]
+        static += play(env, lambda obs: np.zeros(3, np.float32), seed)[1:]
+    return learned, static
+
+
 def test_the_policy_corrects_a_robot_that_loses_speed(
     prior: list[Component], damped: gym.Env
 ) -> None:
@@ -188,10 +197,7 @@ def test_the_policy_corrects_a_robot_that_loses_speed(
     assert policy.centre == target_centre(damped)
     obs, _ = damped.reset(seed=11)
     assert policy(obs).tolist() == [0.0, 0.0, 0.0]  # the first throw is the static baseline's
-    learned, static = [], []
-    for seed in (11, 12):
-        learned += play(damped, policy, seed)[1:]
-        static += play(damped, lambda obs: np.zeros(3, np.float32), seed)[1:]
+    learned, static = _later_throws(damped, policy)
     # the damped robot falls short by about a centimetre on every throw; the policy removes
     # most of it from the second throw on
     assert np.median(static) > 0.008
@@ -220,10 +226,7 @@ def test_the_release_aware_policy_corrects_a_damped_robot_from_its_releases(
         release_state=True,
     )
     policy = EmpiricalBayesPolicy(env, release_prior)
-    learned, static = [], []
-    for seed in (11, 12):
-        learned += play(env, policy, seed)[1:]
-        static += play(env, lambda obs: np.zeros(3, np.float32), seed)[1:]
+    learned, static = _later_throws(env, policy)
     assert np.median(static) > 0.008
     # (from few training robots its 12-dim prior is erratic: 12 to 60 robots left 14-54 % of
     # the miss; docs/results.md)
