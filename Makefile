@@ -39,8 +39,10 @@ lint: setup
 typecheck: setup
 	$(PY) -m mypy
 
+# Two pytest-xdist workers, one per core of the CI machine: the suite is CPU-bound MuJoCo, and
+# every test already has to pass on a loaded machine.
 test: lint typecheck
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2
 
 # Re-pin after a deliberate upgrade: the installed closure of throwarm[$(EXTRAS)].
 constraints: setup
