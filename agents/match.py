@@ -503,10 +503,12 @@ class ThrowArmMatchEnv(gym.Env):
              *np.clip(offset, -OFFSET_BOUND, OFFSET_BOUND), float(landed)]
         )  # fmt: skip
         self._past.insert(0, entry)
-        if self.release_state:
+        if self.release_state:  # (clipped to RELEASE_BOUNDS with the rest of the observation)
             errors = release_errors(plan, info)
-            scaled = np.zeros(3) if errors is None else np.multiply(errors, RELEASE_SCALES)
-            self._releases.insert(0, np.clip(scaled, [-b for b in RELEASE_BOUNDS], RELEASE_BOUNDS))
+            zeros = np.zeros(len(RELEASE_NAMES))
+            self._releases.insert(
+                0, zeros if errors is None else np.multiply(errors, RELEASE_SCALES)
+            )
         self._throw += 1
         info["throw"] = self._throw - 1
         info["match_preset"] = self._preset
@@ -527,7 +529,8 @@ class ThrowArmMatchEnv(gym.Env):
         for j in range(self.history):
             parts.append(self._past[j] if j < len(self._past) else np.zeros(len(HISTORY_NAMES)))
         for j in range(self.history if self.release_state else 0):
-            parts.append(self._releases[j] if j < len(self._releases) else np.zeros(3))
+            missing = np.zeros(len(RELEASE_NAMES))
+            parts.append(self._releases[j] if j < len(self._releases) else missing)
         obs = np.concatenate(parts).astype(np.float64)
         n = self.match_size
         return np.clip(obs, self._low[:n], self._high[:n])
