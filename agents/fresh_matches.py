@@ -40,6 +40,9 @@ from throw_env.errors import ConfigError, settings_check
 FRESH_SEED = 5_000_000
 #: Throws per match (the sweeps' 5).
 THROWS = 5
+#: The throws a value is taken over (indices of a match's throws): the later ones, which the
+#: adaptive methods correct, and the first, which none of them has seen a miss before.
+LATER, FIRST = slice(1, None), slice(0, 1)
 REPORT = "fresh.md"
 RECORD = "fresh.json"
 
@@ -50,7 +53,11 @@ class FreshConfig:
 
     sweep: Path = SWEEPS_DIR / "match-ebr"
     """the sweep folder (scripts/sweep.py --name)"""
-    conditions: tuple[str, ...] = ("realistic", "held-out: joint damping 0.15 alone")
+    conditions: tuple[str, ...] = (
+        "realistic",
+        "held-out: joint damping 0.15 alone",
+        "held-out: bus delay 3 steps alone",
+    )
     """conditions to play (names of agents.conditions.MATCH_CONDITIONS)"""
     matches: int = 100
     """fresh matches per condition"""
@@ -124,10 +131,10 @@ def play(
     return errors
 
 
-def _value(errors: Sequence[np.ndarray], index: np.ndarray) -> float:
-    """A method's value on the matches ``index``: the median of throws 2-5 (mm), the IQM over
-    its runs if it has several."""
-    per_run = np.array([np.median(e[index, 1:]) for e in errors]) * 1000.0
+def _value(errors: Sequence[np.ndarray], index: np.ndarray, throws: slice = LATER) -> float:
+    """A method's value on the matches ``index``: the median of ``throws`` (mm; default throws
+    2-5), the IQM over its runs if it has several."""
+    per_run = np.array([np.median(e[index, throws]) for e in errors]) * 1000.0
     return float(per_run[0]) if len(per_run) == 1 else float(iqm(per_run, axis=0))
 
 
@@ -138,9 +145,10 @@ def summarise(
     reps: int,
 ) -> dict[str, dict[str, dict[str, Any]]]:
     """Per condition and method: its value, its runs' own values (mm), its differences from every
-    other method (``less``) and from ``reference``, and its ratio to the static baseline, each
-    with its interval over matches (module docstring; ``numpy.random.default_rng(0)``, no
-    global seeding)."""
+    other method (``less``) and from ``reference``, its ratio to the static baseline, its throw
+    1 (``first``, mm) and its value less its throw 1 (``less_first``: whether it adapts without
+    getting worse than where it started), each with its interval over matches (module
+    docstring; ``numpy.random.default_rng(0)``, no global seeding)."""
     by_method: dict[str, list[str]] = {}
     for run in runs:
         by_method.setdefault(run["method"], []).append(Path(run["folder"]).name)
@@ -152,6 +160,9 @@ def summarise(
         rng = np.random.default_rng(0)
         resamples = [rng.integers(0, n, n) for _ in range(reps)]
         boot = {m: np.array([_value(a, i) for i in resamples]) for m, a in arrays.items()}
+        boot_first = {
+            m: np.array([_value(a, i, FIRST) for i in resamples]) for m, a in arrays.items()
+        }
         out[condition] = {}
         for method, a in arrays.items():
             value = _value(a, every)
@@ -167,6 +178,11 @@ def summarise(
                 if other != method
             }
             row["less_reference"] = row["less"].get(reference, [0.0, 0.0, 0.0])
+            first = _value(a, every, FIRST)
+            row["first"] = first
+            row["less_first"] = [value - first] + list(
+                np.percentile(boot[method] - boot_first[method], [2.5, 97.5])
+            )
             if "static_baseline" in arrays:
                 ratio = boot[method] / boot["static_baseline"]
                 row["over_static"] = [value / _value(arrays["static_baseline"], every)] + list(
@@ -193,8 +209,11 @@ def report(
         "(the same robot, targets, start poses and per-step noise). The method: "
         "`agents/fresh_matches.py`'s docstring.",
         "",
-        "Cells: median landing error of throws 2-5 (mm); a method with training seeds gives "
-        "the IQM of its seeds' values, then each seed's. Intervals are 95 % bootstrap "
+        "Cells: median landing error of throw 1 and of throws 2-5 (mm); a method with "
+        "training seeds gives the IQM of its seeds' values, then each seed's (throws 2-5). "
+        "`less throw 1` is throws 2-5 less throw 1: above 0, the method's later throws miss "
+        "by more than its first, which no miss has informed (a condition whose targets alone "
+        "make throw 1 easy shows it in the static baseline's row too). Intervals are 95 % bootstrap "
         f"intervals **over matches** ({config.reps:,} paired resamples of the matches): how "
         "much another set of as many matches would move a number, for these training seeds "
         "(not the sweep report's intervals over seeds).",
@@ -202,13 +221,15 @@ def report(
     for condition, rows in summary.items():
         table = []
         for method, row in rows.items():
-            d = row["less_reference"]
+            d, later = row["less_reference"], row["less_first"]
             ratio = row.get("over_static")
             table.append(
                 [
                     METHODS[method].label,
                     str(row["seeds"]),
+                    f"{row['first']:.2f}",
                     f"{row['value']:.2f}",
+                    f"{later[0]:+.2f} [{later[1]:+.2f}, {later[2]:+.2f}]",
                     ", ".join(f"{v:.2f}" for v in row["per_run"]) if row["seeds"] > 1 else "-",
                     "-"
                     if method == config.reference
@@ -224,7 +245,9 @@ def report(
                 [
                     "method",
                     "runs",
+                    "throw 1 (mm)",
                     "throws 2-5 (mm)",
+                    "less throw 1",
                     "per run",
                     f"less {ref}",
                     "over the static baseline",

@@ -420,6 +420,14 @@ def test_fresh_matches_play_every_run_on_matches_no_set_has(
     low, high = eb["less_reference"][1:]
     assert low <= eb["less_reference"][0] <= high
     assert "over_static" not in eb  # the sweep has no static baseline's run
+    # throw 1: the median of the first throws, the same for both (each throws the static
+    # baseline's first); the later throws' value less it, with its interval around it
+    first = 1000.0 * float(np.median(np.asarray(errors[spec.name])[:, 0]))
+    assert eb["first"] == pytest.approx(first, rel=1e-12)
+    assert rows["newton_adaptive"]["first"] == pytest.approx(first, rel=1e-12)
+    later, low, high = eb["less_first"]
+    assert later == pytest.approx(eb["value"] - first, rel=1e-12) and low <= later <= high
+    assert "less throw 1" in text
     for change, named in (
         ({"reference": "static_baseline"}, "reference = 'static_baseline'"),
         ({"conditions": ("windy",)}, "condition = 'windy'"),
