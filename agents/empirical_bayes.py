@@ -3,7 +3,8 @@ prior over robots learned from training robots instead of set by hand
 (``python scripts/empirical_bayes.py``; docs/results/empirical-bayes.md). As the sweep method
 ``empirical_bayes_adaptive`` (agents/sweep.py) a run fits one prior per seed into its folder's
 :data:`PRIOR_FILE`; ``empirical_bayes_release`` is the release-aware update below
-(docs/results/match-ebr/match.md, both).
+(docs/results/match-ebr/match.md, both), and ``empirical_bayes_hedged`` the same with the
+classical hypothesis (docs/results/match-ebh/match.md).
 
 Model. Throw ``k`` of a match by one robot, to target ``(x_k, z_k)`` with the speed change
 ``sigma_k`` applied, lands ``o_k`` (m, along x) from its target. With ``S_k`` and ``T_k`` the
@@ -67,6 +68,21 @@ expectation-maximisation with ``N`` in place of ``s^2 I`` (:func:`fit_em_release
 is the same, with the match's release entries in the evidence and the prediction ``phi^T
 m_r``. What this costs: nothing at the first throw, which is still the static baseline's.
 
+The classical hypothesis (``fit(..., release=True, classical=True)``; the sweep method
+``empirical_bayes_hedged``). A robot unlike every training robot is still read through some
+training preset's shape: a damped arm (joint damping 0.15, beyond every training range) falls
+about 4 % short in release speed on every throw, whatever the target, and the update takes it
+for a ``hard`` robot, whose misses move with the target and whose landing answers a speed
+change with ``g`` = 0.86, so its speed changes jump from throw to throw (6.5, 4.3, 0.4, 2.1 %
+in one match, where about 4 % is right) and its later throws miss by 2-3 mm where the classical
+update's settle to 1 mm. The prior therefore holds the classical update's own model as one
+more component (:func:`classical_component`): a speed loss and a late release with the
+classical update's prior spreads, the analytic speed response, and release errors that say
+nothing about the miss, with prior weight :data:`CLASSICAL_WEIGHT`. It adds no setting to
+tune: the evidence of a match's throws weighs it against the training presets, so a robot
+the training presets explain keeps their belief, and one only the classical model explains
+gets the classical update's reading, through the same posterior.
+
 The design (and :data:`PRIOR_SCALES`) was chosen on the ``tuning`` matches of
 :data:`agents.sweep.EVAL_SETS`; the reports judge it on ``test`` as well.
 """
@@ -84,7 +100,7 @@ import gymnasium as gym
 import numpy as np
 
 import agents
-from agents.adaptive import NewtonAdaptivePolicy
+from agents.adaptive import PRIOR_SPEED, PRIOR_TIME, NewtonAdaptivePolicy
 from agents.conditions import MATCH_CONDITIONS
 from agents.files import check_writable, portable_path, read_json
 from agents.match import RELEASE_NAMES, RELEASE_SCALES
@@ -402,10 +418,11 @@ NOISE_FLOOR = 1e-5
 MIN_ROBOTS = 2
 
 
-def fit(throws: Throws, release: bool = False) -> list[Component]:
+def fit(throws: Throws, release: bool = False, classical: bool = False) -> list[Component]:
     """One :class:`Component` per training preset with at least :data:`MIN_ROBOTS` robots in
     ``throws`` (landed throws only), weighted by its share of those robots; the release-aware
-    update's with ``release`` (module docstring).
+    update's with ``release``; and with ``classical`` (release-aware only), the classical
+    update's hypothesis as one more (:func:`classical_component`; module docstring).
 
     Raises:
         ValueError: if no preset has that many robots, or their throws cannot tell the speed
@@ -421,6 +438,8 @@ def fit(throws: Throws, release: bool = False) -> list[Component]:
             f"training robots per preset {dict(zip(TRAINING_PRESETS, counts, strict=True))}: "
             f"a prior needs at least {MIN_ROBOTS} robots of one preset with landed throws"
         )
+    if classical and not release:
+        raise ValueError("classical=True needs release=True: it is a release-aware component")
     components = []
     for k in range(len(TRAINING_PRESETS)):
         mine = throws.where(throws.preset == k)
@@ -448,7 +467,60 @@ def fit(throws: Throws, release: bool = False) -> list[Component]:
         components.append(
             Component(weight, gain, curvature, mean, cov, max(scatter, NOISE_FLOOR), throws.centre)
         )
-    return components
+    return with_classical(components) if classical else components
+
+
+#: The classical hypothesis's share of the prior (:func:`with_classical`): one hypothesis beside
+#: the three training presets, a quarter of the mass (set before it was tried, not tuned).
+CLASSICAL_WEIGHT = 0.25
+#: Below this variance (in each entry's own unit squared) a ``theta`` entry is held at its mean.
+HELD = 1e-14
+
+
+def classical_component(components: Sequence[Component]) -> Component:
+    """The classical update's model of a robot as a release-aware component (module docstring):
+    the miss is a speed loss and a late release only, ``r = S theta_S + T theta_T`` with
+    ``theta_S ~ N(0, PRIOR_SPEED^2)``, ``theta_T ~ N(0, PRIOR_TIME^2)`` (the classical update's
+    prior spreads, :mod:`agents.adaptive`) and no bias or target slope; the landing answers a
+    speed change as the analytic model says (``g`` = 1, ``h`` = 0). Its release part is the
+    training ``components``' mixture's (the mean and covariance of their release entries, their
+    means' spread included) and independent of the miss, so the releases a robot shows say
+    nothing about its miss under this hypothesis; its per-throw noise ``N`` is the components'
+    weighted mean. Weight 1 (:func:`with_classical` sets it).
+
+    Raises:
+        ValueError: for components that are not release-aware.
+    """
+    if not components or not all(c.release for c in components):
+        raise ValueError("the classical hypothesis is built from release-aware components")
+    w = np.array([c.weight for c in components]) / sum(c.weight for c in components)
+    miss = len(FEATURES)
+    means = np.array([c.mean[miss:] for c in components])
+    release_mean = w @ means
+    release_cov = sum(
+        wc * (c.cov[miss:, miss:] + np.outer(m - release_mean, m - release_mean))
+        for wc, c, m in zip(w, components, means, strict=True)
+    )
+    mean = np.concatenate((np.zeros(miss), release_mean))
+    cov = np.zeros((len(RELEASE_FEATURES),) * 2)
+    cov[miss:, miss:] = release_cov
+    cov[:miss, :miss] = np.diag(
+        [PRIOR_SPEED**2 if n == "S" else PRIOR_TIME**2 if n == "T" else HELD for n in FEATURES]
+    )
+    noise = sum(wc * cast(np.ndarray, c.noise) for wc, c in zip(w, components, strict=True))
+    noise = np.asarray(noise)
+    return Component(
+        1.0, 1.0, 0.0, mean, cov, float(np.sqrt(noise[0, 0])), components[0].centre, noise
+    )
+
+
+def with_classical(components: Sequence[Component]) -> list[Component]:
+    """``components`` with their weights scaled by ``1 - CLASSICAL_WEIGHT``, then
+    :func:`classical_component` with weight :data:`CLASSICAL_WEIGHT`."""
+    scaled = [
+        dataclasses.replace(c, weight=c.weight * (1.0 - CLASSICAL_WEIGHT)) for c in components
+    ]
+    return [*scaled, dataclasses.replace(classical_component(components), weight=CLASSICAL_WEIGHT)]
 
 
 def save_prior(
@@ -534,11 +606,13 @@ class EmpiricalBayesPolicy(NewtonAdaptivePolicy):
         self.components = list(components)
         self.centre = components[0].centre  # the training env's, which the prior was fitted about
 
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """The action ``(3,)`` for one match observation (the speed entry only)."""
+    def belief(self, obs: np.ndarray) -> Belief | None:
+        """What the throws so far say about the next one's target in ``obs`` (None before a
+        throw has landed): each component's posterior weight, and the weighted prediction of
+        the next throw's residual and of the speed response."""
         past = self.landed_throws(obs)
         if not past:
-            return np.zeros(3, dtype=np.float32)
+            return None
         target = np.asarray(obs[:2], dtype=float)
         s0, t0 = self.sensitivity(float(target[0]), float(target[1]))
         phi0 = features(target, np.array([s0]), np.array([t0]), self.centre)[0]
@@ -575,8 +649,35 @@ class EmpiricalBayesPolicy(NewtonAdaptivePolicy):
         w = np.exp(np.array(log_w) - max(log_w))
         w /= w.sum()
         gain, curvature = w @ np.array(gains)
-        sigma = _root_nearest_zero(curvature, gain, float(w @ np.array(predicted)) / s0)
+        return Belief(
+            weights=w.reshape(len(self.components), len(PRIOR_SCALES)).sum(axis=1),
+            residual=float(w @ np.array(predicted)),
+            gain=float(gain),
+            curvature=float(curvature),
+            s=s0,
+        )
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """The action ``(3,)`` for one match observation (the speed entry only)."""
+        belief = self.belief(obs)
+        if belief is None:
+            return np.zeros(3, dtype=np.float32)
+        sigma = _root_nearest_zero(belief.curvature, belief.gain, belief.residual / belief.s)
         return np.array([np.clip(sigma / self.max_speed_change, -1.0, 1.0), 0.0, 0.0], np.float32)
+
+
+@dataclasses.dataclass(frozen=True)
+class Belief:
+    """:meth:`EmpiricalBayesPolicy.belief`: the components' posterior weights ``(n,)`` (each
+    summed over :data:`PRIOR_SCALES`), the predicted residual ``phi^T m`` at the next target
+    (m), the weighted speed response ``g``, ``h``, and the next target's sensitivity ``S``
+    (m)."""
+
+    weights: np.ndarray
+    residual: float
+    gain: float
+    curvature: float
+    s: float
 
 
 def _root_nearest_zero(a: float, b: float, c: float) -> float:

@@ -141,6 +141,9 @@ class Method:
     #: Whether the method plays matches with ``release_state=True`` (each past throw's release
     #: errors in the observation); for an empirical-Bayes method, that it is release-aware.
     release_state: bool = False
+    #: For an empirical-Bayes method, that its prior holds the classical update's hypothesis
+    #: beside the training presets' (``agents.empirical_bayes.with_classical``).
+    classical: bool = False
 
     @property
     def trained(self) -> bool:
@@ -190,6 +193,15 @@ METHODS: dict[str, Method] = {
         "learned prior over robots and their releases (release-aware empirical Bayes)",
         "empirical_bayes",
         release_state=True,
+    ),
+    # The same, with the classical update's own model of a robot as one more hypothesis of the
+    # prior, for robots unlike every training one (agents/empirical_bayes.py).
+    "empirical_bayes_hedged": Method(
+        "learned prior over robots and their releases, hedged by the classical update's "
+        "(release-aware empirical Bayes with the classical hypothesis)",
+        "empirical_bayes",
+        release_state=True,
+        classical=True,
     ),
     "learned_adaptive": Method(
         "learned adaptive (SAC, MLP over the history)", "match", env="ThrowArmMatch-v0", algo="sac"
@@ -443,12 +455,18 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
 def prior_settings(spec: RunSpec) -> dict[str, int]:
     """An empirical-Bayes run's fit: its seed, and its robots from its budget in throws
     (``timesteps``; one match-env step is one throw) or the default; and ``release`` 1 for the
-    release-aware update (absent for the plain one, as its priors were written before it)."""
+    release-aware update (absent for the plain one, as its priors were written before it), and
+    ``classical`` 1 for a prior that holds the classical hypothesis (absent otherwise)."""
     from agents.empirical_bayes import TRAINING_ROBOTS, TRAINING_THROWS
 
     robots = TRAINING_ROBOTS if spec.timesteps is None else spec.timesteps // TRAINING_THROWS
     settings = {"seed": spec.seed, "robots": robots, "throws": TRAINING_THROWS}
-    return settings | ({"release": 1} if METHODS[spec.method].release_state else {})
+    method = METHODS[spec.method]
+    return (
+        settings
+        | ({"release": 1} if method.release_state else {})
+        | ({"classical": 1} if method.classical else {})
+    )
 
 
 def _check_prior_budget(timesteps: int | None) -> None:
@@ -481,7 +499,9 @@ def _fit_prior(spec: RunSpec, run_dir: Path) -> tuple[Path, float]:
     _check_prior_budget(spec.timesteps)
     t0 = time.time()
     throws = collect(settings["seed"], settings["robots"], settings["throws"])
-    components = fit(throws, release=bool(settings.get("release")))
+    components = fit(
+        throws, release=bool(settings.get("release")), classical=bool(settings.get("classical"))
+    )
     seconds = time.time() - t0
     run_dir.mkdir(parents=True, exist_ok=True)
     save_prior(path, components, settings, seconds)

@@ -16,6 +16,7 @@ import pytest
 from conftest import MODELS, ROOT, run_script
 
 import agents
+from agents.adaptive import PRIOR_SPEED, PRIOR_TIME
 from agents.demo import prior_method
 from agents.empirical_bayes import (
     FEATURES,
@@ -40,6 +41,7 @@ from agents.empirical_bayes import (
     play,
     release_design,
     target_centre,
+    with_classical,
 )
 from agents.fresh_matches import FreshConfig
 from agents.fresh_matches import main as fresh_main
@@ -234,6 +236,65 @@ def test_the_release_aware_policy_corrects_a_damped_robot_from_its_releases(
     env.close()
 
 
+def test_the_classical_hypothesis_is_the_classical_updates_model(
+    release_prior: list[Component], training_throws: Throws
+) -> None:
+    """with_classical: the training presets' components scaled, then one whose miss is a speed
+    loss and a late release with the classical update's prior spreads, the analytic speed
+    response, and release errors that say nothing about the miss."""
+    hedged = with_classical(release_prior)
+    assert len(hedged) == len(release_prior) + 1
+    assert sum(c.weight for c in hedged) == pytest.approx(1.0)
+    classical = hedged[-1]
+    assert (classical.gain, classical.curvature) == (1.0, 0.0)
+    miss = len(FEATURES)
+    assert np.all(classical.mean[:miss] == 0.0)
+    spreads = np.sqrt(np.diag(classical.cov[:miss, :miss]))
+    assert (
+        spreads[FEATURES.index("S")] == PRIOR_SPEED and spreads[FEATURES.index("T")] == PRIOR_TIME
+    )
+    assert np.all(spreads[FEATURES.index("bias") :] < 1e-6)  # no bias, no target slope
+    assert np.all(classical.cov[:miss, miss:] == 0.0)  # the releases tell nothing of the miss
+    w = np.array([c.weight for c in release_prior])
+    assert np.allclose(classical.mean[miss:], w @ np.array([c.mean[miss:] for c in release_prior]))
+    assert np.all(np.linalg.eigvalsh(classical.cov[miss:, miss:]) > 0)
+    assert fit(training_throws, release=True, classical=True)[-1].as_record() == (
+        classical.as_record()
+    )
+    with pytest.raises(ValueError, match="classical=True needs release=True"):
+        fit(training_throws, classical=True)
+
+
+def test_the_classical_hypothesis_takes_the_robot_no_training_preset_explains(
+    release_prior: list[Component],
+) -> None:
+    """The evidence weighs it: a damped robot (beyond every training range) gets the classical
+    reading after its first throws, a nominal one keeps the training presets' belief."""
+    hedged = with_classical(release_prior)
+    for condition, most in (("held-out: joint damping 0.15 alone", True), ("nominal", False)):
+        env = gym.make(
+            "ThrowArmMatch-v0", **match_env_kwargs(condition, "throw"), release_state=True
+        )
+        policy = EmpiricalBayesPolicy(env, hedged)
+        weights = []
+        for seed in (11, 12):
+            obs, _ = env.reset(seed=seed)
+            for _ in range(4):
+                belief = policy.belief(obs)
+                if belief is not None:
+                    assert belief.weights.sum() == pytest.approx(1.0)
+                    weights.append(belief.weights[-1])
+                obs, *_ = env.step(policy(obs))
+        assert len(weights) == 6
+        if most:
+            assert np.median(weights) > 0.5
+            learned, static = _later_throws(env, policy)
+            assert np.median(learned) < 0.6 * np.median(static)
+        else:
+            assert max(weights) < 1e-3
+        env.close()
+
+
 def test_a_release_aware_prior_needs_the_matchs_release_state(
     release_prior: list[Component], prior: list[Component], damped: gym.Env
 ) -> None:
@@ -375,6 +436,11 @@ def test_a_release_aware_run_fits_its_own_prior_and_plays_with_the_release_state
     plain = dataclasses.replace(spec, method="empirical_bayes_adaptive")
     with pytest.raises(ConfigError, match="'release': 1"):
         load_prior(path, prior_settings(plain))
+    # the hedged method's prior holds the classical hypothesis too, and says so
+    hedged = prior_settings(dataclasses.replace(spec, method="empirical_bayes_hedged"))
+    assert hedged == {**settings, "classical": 1}
+    with pytest.raises(ConfigError, match="not this run's"):
+        load_prior(path, hedged)
     played = evaluate_run(METHODS[spec.method], path, 1, 2, ["realistic"])
     assert np.all(np.isfinite(played["realistic"]["error"]))
     assert prior_method(path) == "empirical_bayes_adaptive"  # no run record: the plain one's
