@@ -13,6 +13,7 @@ whose median error on throws 2-5 is at most tau.
 from __future__ import annotations
 
 import json
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -256,6 +257,10 @@ def by_throw(
     return np.array(rows)
 
 
+#: Characters per line of a method's label in a plot's legend.
+LEGEND_WIDTH = 48
+
+
 def throw_index_plot(
     runs: Sequence[dict[str, Any]], task: str, path: Path, eval_set: str | None = None
 ) -> None:
@@ -294,7 +299,11 @@ def throw_index_plot(
     for ax in axes.flat[len(conditions) :]:
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower right", fontsize=7)
+    labels = [textwrap.fill(label, LEGEND_WIDTH) for label in labels]
+    if len(conditions) < axes.size:  # a spare panel holds the legend, clear of every curve
+        axes.flat[len(conditions)].legend(handles, labels, loc="center", fontsize=7)
+    else:
+        fig.legend(handles, labels, loc="lower right", fontsize=7)
     fig.supxlabel("throw in the match", fontsize=8)
     fig.supylabel("median landing error (mm, log)", fontsize=8)
     matches = "" if eval_set is None else f", {EVAL_SETS[eval_set].about}"

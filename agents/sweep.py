@@ -197,8 +197,8 @@ METHODS: dict[str, Method] = {
     # The same, with the classical update's own model of a robot as one more hypothesis of the
     # prior, for robots unlike every training one (agents/empirical_bayes.py).
     "empirical_bayes_hedged": Method(
-        "learned prior over robots and their releases, hedged by the classical update's "
-        "(release-aware empirical Bayes with the classical hypothesis)",
+        "learned prior over robots and their releases, and the classical model (hedged "
+        "empirical Bayes)",
         "empirical_bayes",
         release_state=True,
         classical=True,
