@@ -559,7 +559,11 @@ def test_an_unfinished_run_or_a_folder_that_is_no_run_ships_nothing(
 
 @pytest.mark.parametrize(
     "method, sweep",
-    [("empirical_bayes_adaptive", "match-eb"), ("empirical_bayes_release", "match-ebr")],
+    [
+        ("empirical_bayes_adaptive", "match-eb"),
+        ("empirical_bayes_release", "match-ebr"),
+        ("empirical_bayes_hedged", "match-ebh"),
+    ],
 )
 def test_a_shipped_prior_is_its_sweeps_seed_0_and_plays_its_matches(
     method: str, sweep: str

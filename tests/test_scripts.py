@@ -48,6 +48,8 @@ def test_demo_runs_and_its_recording_verifies(tmp_path):
     assert "| hurocup2015_kid | nominal | 0.310 | swish |" in out.stdout
     assert "| classical adaptive (Newton) |" in out.stdout
     assert "| throw | ThrowArmMatch-v0__sac__newton.zip |" in out.stdout
+    for method in ("empirical_bayes_adaptive", "empirical_bayes_release", "empirical_bayes_hedged"):
+        assert f"| throw | ThrowArmMatch-v0__{method}.prior.json |" in out.stdout
     assert "| basket | ThrowArmMatch-v0__sac__basket-newton.zip |" in out.stdout
     assert "| basket | classical adaptive with the arc hold |" in out.stdout
     assert "| basket | ThrowArmMatch-v0__sac__basket-arc_hold.zip |" in out.stdout
