@@ -216,7 +216,7 @@ def _build_match(
     validation.integer("throws", config.throws, minimum=1)
     task: str = config.task
     rules = config.rules
-    base, scale, gate = "static", 1.0, 0.0
+    base, scale, gate, release = "static", 1.0, 0.0, False
     if path is not None:
         kwargs = model_record(path).get("env_kwargs") or {}
         if env_id == "ThrowArmMatch-v0":
@@ -224,6 +224,7 @@ def _build_match(
             base = str(kwargs.get("base", "static"))  # a residual over the classical update
             scale = float(kwargs.get("residual_scale", 1.0))
             gate = float(kwargs.get("residual_gate", 0.0))
+            release = bool(kwargs.get("release_state", False))  # each past release's errors
         else:
             task = "basket" if env_id.startswith("ThrowArmBasket") else "throw"
         if task == "basket" and rules is None:
@@ -235,6 +236,7 @@ def _build_match(
         "base": base,
         "residual_scale": scale,
         "residual_gate": gate,
+        "release_state": release,
     }
     if task == "basket":
         match_kwargs["rules"] = hurocup.rules_named(rules or hurocup.DEFAULT_RULES).name
@@ -243,7 +245,7 @@ def _build_match(
         from agents.sweep import match_history
 
         # the model sees as many past throws as it was trained with, however long the match
-        match_kwargs["history"] = match_history(model, base)
+        match_kwargs["history"] = match_history(model, base, release)
     env = gym.make("ThrowArmMatch-v0", **match_kwargs)
     residual = env.unwrapped.residual  # type: ignore[attr-defined]
     recorder = RerunRecorder(

@@ -657,7 +657,7 @@ def evaluate_run(
                 "release_state": method.release_state,
             }
             if model is not None and method.kind == "match":
-                kwargs["history"] = match_history(model, method.base)
+                kwargs["history"] = match_history(model, method.base, method.release_state)
             env = gym.make("ThrowArmMatch-v0", **kwargs)
             play = _player(method, model, env, residual_env)
             rows = [play(first_seed + k) for k in range(matches)]
@@ -686,47 +686,53 @@ def match_env_kwargs(condition: str, task: str) -> dict[str, Any]:
 def match_method_of(env_kwargs: dict[str, Any], algo: str) -> str:
     """The name of the learned match method (of :data:`METHODS`) a ``ThrowArmMatch-v0`` model
     trained with ``env_kwargs`` (its record's) and ``algo`` plays as: the one of its task,
-    base, residual scale and gate (of the same algorithm if there is one).
+    base, residual scale, gate and release state (of the same algorithm if there is one).
 
     Raises:
-        ConfigError: for a task or base no learned match method has.
+        ConfigError: for a task, base or release state no learned match method has.
     """
     task = str(env_kwargs.get("task", "throw"))
     base = str(env_kwargs.get("base", "static"))
     scale = float(env_kwargs.get("residual_scale", 1.0))
     gate = float(env_kwargs.get("residual_gate", 0.0))
+    release = bool(env_kwargs.get("release_state", False))
+    key = (task, base, scale, gate, release)
     kinds = [
         name
         for name, m in METHODS.items()
         if m.kind == "match"
-        and (m.task, m.base, m.residual_scale, m.residual_gate) == (task, base, scale, gate)
+        and (m.task, m.base, m.residual_scale, m.residual_gate, m.release_state) == key
     ]
     if not kinds:
         learned = [m for m in METHODS.values() if m.kind == "match"]
         raise ConfigError(
             f"a ThrowArmMatch-v0 model with task={task!r}, base={base!r}, residual_scale="
-            f"{scale}, residual_gate={gate}: no learned match method plays such a model; tasks "
-            f"{sorted({m.task for m in learned})}, bases {sorted({m.base for m in learned})}, "
-            f"scales {sorted({m.residual_scale for m in learned})}, gates "
-            f"{sorted({m.residual_gate for m in learned})}"
+            f"{scale}, residual_gate={gate}, release_state={release}: no learned match method "
+            f"plays such a model; tasks {sorted({m.task for m in learned})}, bases "
+            f"{sorted({m.base for m in learned})}, scales "
+            f"{sorted({m.residual_scale for m in learned})}, gates "
+            f"{sorted({m.residual_gate for m in learned})}, release states "
+            f"{sorted({m.release_state for m in learned})}"
         )
     same_algo = [name for name in kinds if METHODS[name].algo == algo]
     return (same_algo or kinds)[0]
 
 
-def match_history(model: Any, base: str) -> int:
-    """The past throws a match policy's observation holds (the match env it trained in): read
-    from its observation's length, so that matches of any length play with its layout."""
-    from agents.match import CONTEXT_NAMES, HISTORY_NAMES, base_names
+def match_history(model: Any, base: str, release_state: bool = False) -> int:
+    """The past throws a match policy's observation holds (the match env it trained in, with
+    ``base`` and ``release_state``): read from its observation's length, so that matches of any
+    length play with its layout."""
+    from agents.match import CONTEXT_NAMES, HISTORY_NAMES, RELEASE_NAMES, base_names
 
     extra = len(base_names(base))
+    per_throw = len(HISTORY_NAMES) + (len(RELEASE_NAMES) if release_state else 0)
     size = int(model.observation_space.shape[0]) - len(CONTEXT_NAMES) - extra
-    if size < 0 or size % len(HISTORY_NAMES):
+    if size < 0 or size % per_throw:
         raise ConfigError(
             f"the model's observation has {model.observation_space.shape[0]} entries: not a "
-            f"ThrowArmMatch-v0 observation with base={base!r}"
+            f"ThrowArmMatch-v0 observation with base={base!r}, release_state={release_state}"
         )
-    return size // len(HISTORY_NAMES)
+    return size // per_throw
 
 
 Match = list[tuple[float, bool]]  # (landing error m, scored) per throw

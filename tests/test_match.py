@@ -573,6 +573,30 @@ def test_a_match_models_record_names_the_method_it_plays_as():
         ConfigError, match=r"task='basket', base='nope'.*bases \['arc_hold', 'newton', 'static'\]"
     ):
         match_method_of({"task": "basket", "base": "nope"}, "sac")
+    # no learned method trains with each release's errors in its observation: refused, not
+    # played in a match without them
+    with pytest.raises(ConfigError, match=r"release_state=True: no learned match method"):
+        match_method_of({"release_state": True}, "sac")
+
+
+@pytest.mark.parametrize("base", ["static", "newton"])
+def test_a_match_models_history_is_read_from_its_observation(base: str) -> None:
+    """match_history: the past throws a model's observation holds, with the release entries
+    counted when the match had them (and refused as another layout when it did not)."""
+    from types import SimpleNamespace
+
+    from agents.sweep import match_history
+
+    for history in (2, 3, 5):
+        for release in (False, True):
+            env = gym.make("ThrowArmMatch-v0", history=history, base=base, release_state=release)
+            model = SimpleNamespace(observation_space=env.observation_space)
+            assert match_history(model, base, release) == history
+            env.close()
+    env = gym.make("ThrowArmMatch-v0", history=3, base=base, release_state=True)
+    with pytest.raises(ConfigError, match="release_state=False"):
+        match_history(SimpleNamespace(observation_space=env.observation_space), base)
+    env.close()
 
 
 def test_the_report_iqm_is_rliables():
