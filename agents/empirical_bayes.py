@@ -81,7 +81,8 @@ classical update's prior spreads, the analytic speed response, and release error
 nothing about the miss, with prior weight :data:`CLASSICAL_WEIGHT`. It adds no setting to
 tune: the evidence of a match's throws weighs it against the training presets, so a robot
 the training presets explain keeps their belief, and one only the classical model explains
-gets the classical update's reading, through the same posterior.
+gets the classical update's reading, through the same posterior. It was tried on the tuning
+matches of two training draws before its sweep (docs/results.md, with what else was tried).
 
 The design (and :data:`PRIOR_SCALES`) was chosen on the ``tuning`` matches of
 :data:`agents.sweep.EVAL_SETS`; the reports judge it on ``test`` as well.
