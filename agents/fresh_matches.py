@@ -15,7 +15,9 @@ method's value with two intervals of another kind than the sweep report's:
   resample for every method, so the comparison is paired) and recomputing every value on each,
   for the difference from a reference method (the classical update by default) and for the
   ratio to the static baseline. They say how much another set of as many matches would move a
-  number, for these training seeds.
+  number, for these training seeds;
+- each method's throw 1 and its throws 2-5 less its throw 1, with the same kind of interval: the
+  goal that a method's later throws miss no more than its first, which no miss has informed.
 """
 
 from __future__ import annotations
@@ -212,8 +214,9 @@ def report(
         "Cells: median landing error of throw 1 and of throws 2-5 (mm); a method with "
         "training seeds gives the IQM of its seeds' values, then each seed's (throws 2-5). "
         "`less throw 1` is throws 2-5 less throw 1: above 0, the method's later throws miss "
-        "by more than its first, which no miss has informed (a condition whose targets alone "
-        "make throw 1 easy shows it in the static baseline's row too). Intervals are 95 % bootstrap "
+        "by more than its first, which no miss has informed (what the static baseline's row "
+        "shows too comes from the throws themselves, not from adapting). Intervals are 95 % "
+        "bootstrap "
         f"intervals **over matches** ({config.reps:,} paired resamples of the matches): how "
         "much another set of as many matches would move a number, for these training seeds "
         "(not the sweep report's intervals over seeds).",
