@@ -212,40 +212,27 @@ def _build_match(
     throw env, so that it sees every control step of every throw."""
     from agents.adaptive import NewtonAdaptivePolicy
     from agents.models import load_model, model_record
+    from agents.sweep import match_history, match_play_kwargs
 
     validation.integer("throws", config.throws, minimum=1)
-    task: str = config.task
     rules = config.rules
-    base, scale, gate, release = "static", 1.0, 0.0, False
+    play = match_play_kwargs({"task": config.task})  # a baseline's: the env's defaults
     if path is not None:
         kwargs = model_record(path).get("env_kwargs") or {}
         if env_id == "ThrowArmMatch-v0":
-            task = str(kwargs.get("task", "throw"))
-            base = str(kwargs.get("base", "static"))  # a residual over the classical update
-            scale = float(kwargs.get("residual_scale", 1.0))
-            gate = float(kwargs.get("residual_gate", 0.0))
-            release = bool(kwargs.get("release_state", False))  # each past release's errors
+            play = match_play_kwargs(kwargs)
         else:
-            task = "basket" if env_id.startswith("ThrowArmBasket") else "throw"
-        if task == "basket" and rules is None:
+            play["task"] = "basket" if env_id.startswith("ThrowArmBasket") else "throw"
+        if play["task"] == "basket" and rules is None:
             rules = kwargs.get("rules")
-    match_kwargs: dict[str, Any] = {
-        "task": task,
-        "preset": config.preset,
-        "throws": config.throws,
-        "base": base,
-        "residual_scale": scale,
-        "residual_gate": gate,
-        "release_state": release,
-    }
+    task: str = play["task"]
+    match_kwargs: dict[str, Any] = {**play, "preset": config.preset, "throws": config.throws}
     if task == "basket":
         match_kwargs["rules"] = hurocup.rules_named(rules or hurocup.DEFAULT_RULES).name
     model = None if path is None else load_model(path, algo)
     if model is not None and env_id == "ThrowArmMatch-v0":
-        from agents.sweep import match_history
-
         # the model sees as many past throws as it was trained with, however long the match
-        match_kwargs["history"] = match_history(model, base, release)
+        match_kwargs["history"] = match_history(model, play["base"], play["release_state"])
     env = gym.make("ThrowArmMatch-v0", **match_kwargs)
     residual = env.unwrapped.residual  # type: ignore[attr-defined]
     recorder = RerunRecorder(

@@ -146,6 +146,18 @@ class Method:
     classical: bool = False
 
     @property
+    def play_kwargs(self) -> dict[str, Any]:
+        """The ``ThrowArmMatch-v0`` keyword arguments the method trains and plays with, as
+        :func:`match_play_kwargs` reads them from a model's record."""
+        return {
+            "task": self.task,
+            "base": self.base,
+            "residual_scale": self.residual_scale,
+            "residual_gate": self.residual_gate,
+            "release_state": self.release_state,
+        }
+
+    @property
     def trained(self) -> bool:
         """Whether the method trains an SB3 model (``model.zip``)."""
         return bool(self.env)
@@ -650,11 +662,8 @@ def evaluate_run(
         for condition in MATCH_CONDITIONS if conditions is None else conditions:
             kwargs: dict[str, Any] = {
                 **match_env_kwargs(condition, method.task),
+                **method.play_kwargs,
                 "throws": throws,
-                "base": method.base,
-                "residual_scale": method.residual_scale,
-                "residual_gate": method.residual_gate,
-                "release_state": method.release_state,
             }
             if model is not None and method.kind == "match":
                 kwargs["history"] = match_history(model, method.base, method.release_state)
@@ -683,6 +692,19 @@ def match_env_kwargs(condition: str, task: str) -> dict[str, Any]:
     return kwargs
 
 
+def match_play_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The ``ThrowArmMatch-v0`` keyword arguments a match model trained with ``env_kwargs`` (its
+    record's) must play with, the env's defaults where the record has none: ``task``, ``base``,
+    ``residual_scale``, ``residual_gate`` and ``release_state``."""
+    return {
+        "task": str(env_kwargs.get("task", "throw")),
+        "base": str(env_kwargs.get("base", "static")),  # a residual over the classical update
+        "residual_scale": float(env_kwargs.get("residual_scale", 1.0)),
+        "residual_gate": float(env_kwargs.get("residual_gate", 0.0)),
+        "release_state": bool(env_kwargs.get("release_state", False)),  # past releases' errors
+    }
+
+
 def match_method_of(env_kwargs: dict[str, Any], algo: str) -> str:
     """The name of the learned match method (of :data:`METHODS`) a ``ThrowArmMatch-v0`` model
     trained with ``env_kwargs`` (its record's) and ``algo`` plays as: the one of its task,
@@ -691,23 +713,13 @@ def match_method_of(env_kwargs: dict[str, Any], algo: str) -> str:
     Raises:
         ConfigError: for a task, base or release state no learned match method has.
     """
-    task = str(env_kwargs.get("task", "throw"))
-    base = str(env_kwargs.get("base", "static"))
-    scale = float(env_kwargs.get("residual_scale", 1.0))
-    gate = float(env_kwargs.get("residual_gate", 0.0))
-    release = bool(env_kwargs.get("release_state", False))
-    key = (task, base, scale, gate, release)
-    kinds = [
-        name
-        for name, m in METHODS.items()
-        if m.kind == "match"
-        and (m.task, m.base, m.residual_scale, m.residual_gate, m.release_state) == key
-    ]
+    play = match_play_kwargs(env_kwargs)
+    kinds = [name for name, m in METHODS.items() if m.kind == "match" and m.play_kwargs == play]
     if not kinds:
         learned = [m for m in METHODS.values() if m.kind == "match"]
+        settings = ", ".join(f"{key}={value!r}" for key, value in play.items())
         raise ConfigError(
-            f"a ThrowArmMatch-v0 model with task={task!r}, base={base!r}, residual_scale="
-            f"{scale}, residual_gate={gate}, release_state={release}: no learned match method "
+            f"a ThrowArmMatch-v0 model with {settings}: no learned match method "
             f"plays such a model; tasks {sorted({m.task for m in learned})}, bases "
             f"{sorted({m.base for m in learned})}, scales "
             f"{sorted({m.residual_scale for m in learned})}, gates "
