@@ -508,8 +508,7 @@ def classical_component(components: Sequence[Component]) -> Component:
     cov[:miss, :miss] = np.diag(
         [PRIOR_SPEED**2 if n == "S" else PRIOR_TIME**2 if n == "T" else HELD for n in FEATURES]
     )
-    noise = sum(wc * cast(np.ndarray, c.noise) for wc, c in zip(w, components, strict=True))
-    noise = np.asarray(noise)
+    noise = np.tensordot(w, np.array([c.noise for c in components]), axes=1)
     return Component(
         1.0, 1.0, 0.0, mean, cov, float(np.sqrt(noise[0, 0])), components[0].centre, noise
     )
