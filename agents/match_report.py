@@ -138,10 +138,11 @@ def iqm(x: np.ndarray, axis: int) -> np.ndarray:
 
 
 def _match_interval(
-    run: dict[str, Any], condition: str, key: str, seed: int
+    run: dict[str, Any], condition: str, key: str, seed: int, eval_set: str | None = None
 ) -> tuple[float, float, float]:
-    """A baseline's score with a 95 % bootstrap interval over its matches."""
-    cell = run["evaluation"][condition]
+    """A baseline's score with a 95 % bootstrap interval over its matches (in the report's set
+    of matches, or in ``eval_set``)."""
+    cell = _cells(run, eval_set)[condition]
     if key.startswith("scored"):
         data = np.asarray(cell["scored"], dtype=float)
     else:
@@ -166,8 +167,11 @@ def _cell(value: tuple[float, float, float], percent: bool = False) -> str:
     return f"{point:.2f} [{low:.2f}, {high:.2f}]"
 
 
-def aggregate(runs: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
-    """``{task: {condition: {method: row}}}``; a row holds ``n`` (training seeds, 1 for a
+def aggregate(
+    runs: Sequence[dict[str, Any]], eval_set: str | None = None
+) -> dict[str, dict[str, dict[str, Any]]]:
+    """``{task: {condition: {method: row}}}`` in the report's set of matches (or in
+    ``eval_set``, its conditions only); a row holds ``n`` (training seeds, 1 for a
     baseline), ``trained``, and per score key ``(point, low, high)``; a trained method's row
     also holds ``seeds`` (the runs' seeds) and per key ``"{key}/per_seed"`` (each run's score,
     in the seeds' order). ``{task: {"all conditions": ...}}`` holds a trained method's IQM over
@@ -175,11 +179,11 @@ def aggregate(runs: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, A
     by_method: dict[str, list[dict[str, Any]]] = {}
     for run in sorted(runs, key=lambda r: (list(METHODS).index(r["method"]), r["seed"])):
         by_method.setdefault(run["method"], []).append(run)
-    conditions = list(MATCH_CONDITIONS)
+    conditions = list(MATCH_CONDITIONS if eval_set is None else EVAL_SETS[eval_set].condition_names)
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for method, members in by_method.items():
         task, trained = METHODS[method].task, METHODS[method].per_seed
-        scores = [[run_scores(r, c) for c in conditions] for r in members]  # [run][condition]
+        scores = [[run_scores(r, c, eval_set) for c in conditions] for r in members]
         rows: dict[str, dict[str, Any]] = {
             c: {"n": len(members), "trained": trained} for c in [*conditions, ALL]
         }
@@ -196,7 +200,9 @@ def aggregate(runs: Sequence[dict[str, Any]]) -> dict[str, dict[str, dict[str, A
                         rows[condition][f"{key}/per_seed"] = values[:, j].tolist()
             else:
                 for condition in conditions:
-                    rows[condition][key] = _match_interval(members[0], condition, key, seed=k)
+                    rows[condition][key] = _match_interval(
+                        members[0], condition, key, seed=k, eval_set=eval_set
+                    )
         for condition, row in rows.items():
             if condition != ALL or trained:
                 out.setdefault(task, {}).setdefault(condition, {})[method] = row
@@ -435,39 +441,9 @@ def match_report(
     for task, conditions in table.items():
         basket = task == "basket"
         lines += [f"## Task: {'HuroCup basket' if basket else 'point target'}", ""]
-        for condition, methods in conditions.items():
-            header = ["method", "seeds", "throw 1 (mm)", f"{later} (mm)"]
-            if basket:
-                header += ["scored, throw 1", f"scored, {later}"]
-            header += [f"per seed, {later}" + (" (scored)" if basket else " (mm)")]
-            rows = []
-            for method, row in methods.items():
-                cells = [
-                    METHODS[method].label,
-                    str(row["n"]) if row["trained"] else "-",
-                    _cell(row["first"]),
-                    _cell(row["later"]),
-                ]
-                if basket:
-                    cells += [_cell(row["scored_first"], True), _cell(row["scored_later"], True)]
-                per_key = "scored_later/per_seed" if basket else "later/per_seed"
-                if per_key in row:
-                    form = "{:.0%}" if basket else "{:.2f}"
-                    per = ", ".join(
-                        f"s{seed}: {form.format(v)}"
-                        for seed, v in zip(row["seeds"], row[per_key], strict=True)
-                    )
-                else:
-                    per = "-"
-                rows.append([*cells, per])
-            title = (
-                f"### {condition}"
-                if condition != ALL
-                else "### All conditions (a trained method's IQM over every seed and condition)"
-            )
-            lines += [title, "", markdown_table(header, rows), ""]
+        lines += condition_tables(conditions, basket, later)
         lines += [f"![error against the throw's index]({_index_name(task)})", ""]
-        for name in _extra_sets(runs):
+        for name in _extra_sets(runs, task):
             lines += [
                 f"![error against the throw's index, the {name} set: "
                 f"{EVAL_SETS[name].about}]({_index_name(task, name)})",
@@ -478,8 +454,21 @@ def match_report(
             "",
         ]
     for task in table:
-        for name in _extra_sets(runs):
-            n = len(_cells(runs[0], name)[EVAL_SETS[name].condition_names[0]]["error"][0])
+        mine = [r for r in runs if METHODS[r["method"]].task == task]
+        for name in _extra_sets(runs, task):
+            if EVAL_SETS[name].throws is None:  # the report's length: its tables, with intervals
+                lines += [
+                    f"## The {name} matches ({task}: {EVAL_SETS[name].about})",
+                    "",
+                    f"Match k of a condition is seeded {EVAL_SETS[name].seed:,} + k; cells and "
+                    "intervals as in the tables above.",
+                    "",
+                    *condition_tables(
+                        aggregate(mine, name)[task], task == "basket", later, f"{name}: "
+                    ),
+                ]
+                continue
+            n = len(_cells(mine[0], name)[EVAL_SETS[name].condition_names[0]]["error"][0])
             header, rows = long_match_table(runs, task, name, throws)
             lines += [
                 f"## The {name} matches ({task}: {EVAL_SETS[name].about}): throws 2-{throws} / "
@@ -515,17 +504,60 @@ def match_report(
         for task in table:
             performance_profile(runs, task, out / _profile_name(task))
             throw_index_plot(runs, task, out / _index_name(task))
-            for name in _extra_sets(runs):
+            for name in _extra_sets(runs, task):
                 throw_index_plot(runs, task, out / _index_name(task, name), name)
     return text
 
 
-def _extra_sets(runs: Sequence[dict[str, Any]]) -> list[str]:
-    """The sets of matches with only some conditions (longer matches) that every run has."""
+def condition_tables(
+    conditions: dict[str, dict[str, Any]], basket: bool, later: str, prefix: str = ""
+) -> list[str]:
+    """The report's lines for one task's :func:`aggregate` ``{condition: {method: row}}``: per
+    condition a heading (``prefix`` before its name) and a table of its methods' throw 1, later
+    throws (``later``, such as ``"throws 2-5"``) and per-seed values."""
+    lines: list[str] = []
+    for condition, methods in conditions.items():
+        header = ["method", "seeds", "throw 1 (mm)", f"{later} (mm)"]
+        if basket:
+            header += ["scored, throw 1", f"scored, {later}"]
+        header += [f"per seed, {later}" + (" (scored)" if basket else " (mm)")]
+        rows = []
+        for method, row in methods.items():
+            cells = [
+                METHODS[method].label,
+                str(row["n"]) if row["trained"] else "-",
+                _cell(row["first"]),
+                _cell(row["later"]),
+            ]
+            if basket:
+                cells += [_cell(row["scored_first"], True), _cell(row["scored_later"], True)]
+            per_key = "scored_later/per_seed" if basket else "later/per_seed"
+            if per_key in row:
+                form = "{:.0%}" if basket else "{:.2f}"
+                per = ", ".join(
+                    f"s{seed}: {form.format(v)}"
+                    for seed, v in zip(row["seeds"], row[per_key], strict=True)
+                )
+            else:
+                per = "-"
+            rows.append([*cells, per])
+        title = (
+            f"### {prefix}{condition}"
+            if condition != ALL
+            else f"### {prefix}All conditions (a trained method's IQM over every seed and condition)"
+        )
+        lines += [title, "", markdown_table(header, rows), ""]
+    return lines
+
+
+def _extra_sets(runs: Sequence[dict[str, Any]], task: str) -> list[str]:
+    """The sets of matches with only some conditions (longer matches, or one target) that every
+    run of ``task`` has."""
+    mine = [r for r in runs if METHODS[r["method"]].task == task]
     return [
         name
         for name, s in EVAL_SETS.items()
-        if not s.complete and all(name in r["evaluations"] for r in runs)
+        if not s.complete and s.plays(task) and all(name in r["evaluations"] for r in mine)
     ]
 
 

@@ -9,8 +9,8 @@ existing cluster (every node needs this package installed at the same commit). A
 method (:data:`METHODS`) with one training seed; the analytic baselines are runs without
 training. Each run writes ``{sweep}/runs/{method}__s{seed}/``: the training run folder
 (``agents.training``), one evaluation file per set of matches (:data:`EVAL_SETS`: every throw's
-landing error and, on the basket, whether it scored, per condition and match) and, last,
-``done.json``. Re-running the same
+landing error and, on the basket, whether it scored, per condition and match; a set with one
+target, :attr:`EvalSet.target`, is the point task's only) and, last, ``done.json``. Re-running the same
 command skips the runs that have ``done.json``. A run folder without it keeps its training if
 its record says the training finished (``status: finished``) with the settings asked for (env,
 algorithm, seed, budget, hyperparameters, env keyword arguments), and only its evaluation is
@@ -78,10 +78,24 @@ class EvalSet:
     throws: int | None = None
     #: Its conditions, names of :data:`MATCH_CONDITIONS` (None: all of them).
     conditions: tuple[str, ...] | None = None
+    #: One target ``(x, z)`` (m) for every throw of its matches (None: targets drawn from the
+    #: env's box). Only point-task methods play a set with one.
+    target: tuple[float, float] | None = None
 
     @property
     def condition_names(self) -> tuple[str, ...]:
         return tuple(MATCH_CONDITIONS) if self.conditions is None else self.conditions
+
+    def plays(self, task: str) -> bool:
+        """Whether the methods of ``task`` play this set (a fixed target is the point task's)."""
+        return self.target is None or task == "throw"
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """``ThrowArmMatch-v0``'s keyword arguments for this set's targets (none: the env's)."""
+        if self.target is None:
+            return {}
+        x, z = self.target
+        return {"target_distance_range": (x, x), "target_height_range": (z, z)}
 
     @property
     def complete(self) -> bool:
@@ -107,6 +121,23 @@ EVAL_SETS: dict[str, EvalSet] = {
         "10-throw matches, twice the training's",
         throws=10,
         conditions=("realistic", "hard", "held-out: bus delay 3 steps alone"),
+    ),
+    # the near corners of the target box (ThrowArm-v0's default, x 0.30-0.45 m, z 0.05-0.30
+    # m), one target per match, where a bias that moves with the target is furthest from its
+    # mean over the box
+    "near-low": EvalSet(
+        6_000_000,
+        "evaluation-near-low.json",
+        "every throw at the target box's near low corner, (0.30, 0.05) m",
+        conditions=("realistic", "hard"),
+        target=(0.30, 0.05),
+    ),
+    "near-high": EvalSet(
+        7_000_000,
+        "evaluation-near-high.json",
+        "every throw at the target box's near high corner, (0.30, 0.30) m",
+        conditions=("realistic", "hard"),
+        target=(0.30, 0.30),
     ),
 }
 #: Seconds to wait for a Ray address to resolve and to accept a connection.
@@ -446,6 +477,8 @@ def run_one(spec: RunSpec, runs_dir: str) -> dict[str, Any]:
         run_dir.mkdir(parents=True, exist_ok=True)
     t1 = time.time()
     for name, eval_set in EVAL_SETS.items():
+        if not eval_set.plays(method.task):
+            continue
         evaluation = _evaluate_set(spec, model_path, name, eval_set.condition_names)
         write_atomically(run_dir / eval_set.file, json.dumps(evaluation))
     done = {
@@ -520,11 +553,13 @@ def _fit_prior(spec: RunSpec, run_dir: Path) -> tuple[Path, float]:
     return path, seconds
 
 
-def missing_conditions(run_dir: Path) -> dict[str, list[str]]:
-    """Per set of :data:`EVAL_SETS`, the conditions of the set a run's evaluation file lacks
-    (all of them if it has none); only sets that lack some."""
+def missing_conditions(run_dir: Path, task: str) -> dict[str, list[str]]:
+    """Per set of :data:`EVAL_SETS` that ``task``'s methods play, the conditions of the set a
+    run's evaluation file lacks (all of them if it has none); only sets that lack some."""
     missing = {}
     for name, eval_set in EVAL_SETS.items():
+        if not eval_set.plays(task):
+            continue
         path = run_dir / eval_set.file
         have = read_json(path, "evaluation") if path.is_file() else {}
         lacks = [condition for condition in eval_set.condition_names if condition not in have]
@@ -541,7 +576,7 @@ def _add_conditions(spec: RunSpec, run_dir: Path) -> dict[str, Any]:
     model_path = run_model_path(method, run_dir)
     done = read_json(run_dir / "done.json", "finished run's record")
     seconds = 0.0
-    for name, missing in missing_conditions(run_dir).items():
+    for name, missing in missing_conditions(run_dir, method.task).items():
         t0 = time.time()
         path = run_dir / EVAL_SETS[name].file
         evaluation = read_json(path, "evaluation") if path.is_file() else {}
@@ -634,14 +669,20 @@ def evaluate_run(
     """The matches of every condition (or of ``conditions``, names of :data:`MATCH_CONDITIONS`):
     ``{condition: {"error": [[m per throw]], "scored": ...}}`` (``scored`` on the basket only),
     match ``k`` of every condition seeded ``EVAL_SETS[eval_set].seed + k`` (or ``first_seed +
-    k``) whatever the method (the same robots and targets for all).
+    k``) whatever the method (the same robots and targets for all), at the set's targets.
 
     Raises:
-        ConfigError: for an ``eval_set`` not in :data:`EVAL_SETS`.
+        ConfigError: for an ``eval_set`` not in :data:`EVAL_SETS`, or one the method's task does
+            not play (:meth:`EvalSet.plays`).
     """
     with settings_check():
-        set_seed = EVAL_SETS[validation.choice("eval_set", eval_set, list(EVAL_SETS))].seed
-    first_seed = set_seed if first_seed is None else first_seed
+        chosen = EVAL_SETS[validation.choice("eval_set", eval_set, list(EVAL_SETS))]
+    if not chosen.plays(method.task):
+        raise ConfigError(
+            f"eval_set = {eval_set!r} throws at one target, which only the point task has; "
+            f"{method.label!r} plays the {method.task}"
+        )
+    first_seed = chosen.seed if first_seed is None else first_seed
     import gymnasium as gym
 
     from agents.models import load_model
@@ -663,6 +704,7 @@ def evaluate_run(
             kwargs: dict[str, Any] = {
                 **match_env_kwargs(condition, method.task),
                 **method.play_kwargs,
+                **chosen.env_kwargs(),
                 "throws": throws,
             }
             if model is not None and method.kind == "match":
@@ -893,7 +935,7 @@ def runs_to_do(runs: Sequence[RunSpec], runs_dir: Path) -> list[RunSpec]:
     for spec in runs:
         folder = runs_dir / spec.name
         if (folder / "done.json").is_file():
-            missing = missing_conditions(folder)
+            missing = missing_conditions(folder, METHODS[spec.method].task)
             if missing:
                 lacks = "; ".join(f"{name}: {', '.join(c)}" for name, c in missing.items())
                 print(f"evaluate {spec.name} where it lacks an evaluation ({lacks})", flush=True)

@@ -443,7 +443,10 @@ def test_a_finished_run_is_evaluated_only_in_a_condition_or_set_it_lacks(tmp_pat
     kept = {name: v for name, v in evaluation.items() if name != dropped}
     tuning.write_text(json.dumps(kept))
     test.unlink()
-    assert missing_conditions(folder) == {"tuning": [dropped], "test": list(MATCH_CONDITIONS)}
+    assert missing_conditions(folder, "throw") == {
+        "tuning": [dropped],
+        "test": list(MATCH_CONDITIONS),
+    }
     assert runs_to_do([spec], tmp_path) == [spec]
     assert folder.is_dir() and not list(tmp_path.glob("*.incomplete-*"))  # not moved aside
 
@@ -457,7 +460,7 @@ def test_a_finished_run_is_evaluated_only_in_a_condition_or_set_it_lacks(tmp_pat
         ("test", list(MATCH_CONDITIONS)),
     ]
     assert again["spec"] == first["spec"] and again["train_seconds"] == first["train_seconds"]
-    assert missing_conditions(folder) == {}
+    assert missing_conditions(folder, "throw") == {}
     assert runs_to_do([spec], tmp_path) == []
 
 

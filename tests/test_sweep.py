@@ -8,6 +8,7 @@ import subprocess
 import sys
 import textwrap
 
+import numpy as np
 import pytest
 from conftest import ROOT, SCRIPTS, signal_when
 
@@ -16,6 +17,8 @@ from agents.sweep import (
     EVAL_SETS,
     RunSpec,
     SweepConfig,
+    evaluate_run,
+    missing_conditions,
     plan_runs,
     run_one,
     run_sweep,
@@ -108,6 +111,63 @@ def test_the_long_matches_are_ten_throws_and_plotted_by_throw(finished_sweep, tm
     assert (tmp_path / "a" / "match_by_throw_long_throw.png").stat().st_size > 0
     path.unlink()
     assert "match_by_throw_long" not in match_report(sweep, tmp_path / "b")
+
+
+NEAR_SETS = [name for name, s in EVAL_SETS.items() if s.target is not None]
+
+
+def test_the_one_target_sets_are_the_target_boxs_near_corners():
+    """Each one-target set throws at a corner of ThrowArm-v0's default target box, the near
+    (short) side, one low and one high."""
+    import gymnasium as gym
+
+    env = gym.make("ThrowArm-v0")
+    (x_low, _), (z_low, z_high) = env.unwrapped.target_ranges
+    env.close()
+    assert sorted(EVAL_SETS[name].target for name in NEAR_SETS) == [(x_low, z_low), (x_low, z_high)]
+
+
+def test_the_one_target_sets_throw_there_and_are_reported(finished_sweep, tmp_path):
+    """A point-task run plays every one-target set at its target on every throw (the matches'
+    landings spread about it); the report gives each set's tables when every run has it."""
+    sweep, spec = finished_sweep
+    text = match_report(sweep, tmp_path / "a")
+    for name in NEAR_SETS:
+        eval_set = EVAL_SETS[name]
+        near = json.loads((sweep / "runs" / spec.name / eval_set.file).read_text())
+        assert list(near) == list(eval_set.condition_names)
+        assert all(len(match) == 2 for cell in near.values() for match in cell["error"])
+        assert f"## The {name} matches (throw: {eval_set.about})" in text
+        assert f"### {name}: realistic" in text
+        assert f"match_by_throw_{name}_throw.png" in text
+    import gymnasium as gym
+
+    import agents
+    from agents.sweep import METHODS
+
+    gym.register_envs(agents)
+    kwargs = {"preset": "hard", "throws": 3, **EVAL_SETS[NEAR_SETS[0]].env_kwargs()}
+    env = gym.make("ThrowArmMatch-v0", **kwargs)
+    obs, _ = env.reset(seed=0)
+    for _ in range(3):
+        assert (obs[0], obs[1]) == EVAL_SETS[NEAR_SETS[0]].target
+        obs, _, _, _, info = env.step(np.zeros(3, dtype=np.float32))
+        assert 0.0 < abs(info["landing_point"][0] - EVAL_SETS[NEAR_SETS[0]].target[0]) < 0.05
+    env.close()
+    basket = METHODS["newton_adaptive_basket"]
+    with pytest.raises(ConfigError, match=rf"eval_set = '{NEAR_SETS[0]}' throws at one target"):
+        evaluate_run(basket, None, 1, 2, eval_set=NEAR_SETS[0])
+
+
+def test_a_basket_run_plays_no_one_target_set(tmp_path):
+    """The basket has no target to fix: its runs have no file of a one-target set, and are not
+    counted as lacking one."""
+    spec = RunSpec("newton_adaptive_basket", 0, None, matches=1, throws=2)
+    run_one(spec, str(tmp_path))
+    folder = tmp_path / spec.name
+    assert not any((folder / EVAL_SETS[name].file).exists() for name in NEAR_SETS)
+    assert missing_conditions(folder, "basket") == {}
+    assert set(missing_conditions(folder, "throw")) == set(NEAR_SETS)
 
 
 def test_a_finished_run_of_another_simulator_is_refused(finished_sweep):
