@@ -116,15 +116,21 @@ def test_the_long_matches_are_ten_throws_and_plotted_by_throw(finished_sweep, tm
 NEAR_SETS = [name for name, s in EVAL_SETS.items() if s.target is not None]
 
 
+def _target(name: str) -> tuple[float, float]:
+    target = EVAL_SETS[name].target
+    assert target is not None
+    return target
+
+
 def test_the_one_target_sets_are_the_target_boxs_near_corners():
     """Each one-target set throws at a corner of ThrowArm-v0's default target box, the near
     (short) side, one low and one high."""
-    import gymnasium as gym
+    from throw_env.throw_arm_v0 import ThrowArmEnv
 
-    env = gym.make("ThrowArm-v0")
-    (x_low, _), (z_low, z_high) = env.unwrapped.target_ranges
+    env = ThrowArmEnv()
+    (x_low, _), (z_low, z_high) = env.target_ranges
     env.close()
-    assert sorted(EVAL_SETS[name].target for name in NEAR_SETS) == [(x_low, z_low), (x_low, z_high)]
+    assert sorted(_target(name) for name in NEAR_SETS) == [(x_low, z_low), (x_low, z_high)]
 
 
 def test_the_one_target_sets_throw_there_and_are_reported(finished_sweep, tmp_path):
@@ -150,9 +156,9 @@ def test_the_one_target_sets_throw_there_and_are_reported(finished_sweep, tmp_pa
     env = gym.make("ThrowArmMatch-v0", **kwargs)
     obs, _ = env.reset(seed=0)
     for _ in range(3):
-        assert (obs[0], obs[1]) == EVAL_SETS[NEAR_SETS[0]].target
+        assert (obs[0], obs[1]) == _target(NEAR_SETS[0])
         obs, _, _, _, info = env.step(np.zeros(3, dtype=np.float32))
-        assert 0.0 < abs(info["landing_point"][0] - EVAL_SETS[NEAR_SETS[0]].target[0]) < 0.05
+        assert 0.0 < abs(info["landing_point"][0] - _target(NEAR_SETS[0])[0]) < 0.05
     env.close()
     basket = METHODS["newton_adaptive_basket"]
     with pytest.raises(ConfigError, match=rf"eval_set = '{NEAR_SETS[0]}' throws at one target"):
