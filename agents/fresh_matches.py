@@ -18,6 +18,9 @@ method's value with two intervals of another kind than the sweep report's:
   number, for these training seeds;
 - each method's throw 1 and its throws 2-5 less its throw 1, with the same kind of interval: the
   goal that a method's later throws miss no more than its first, which no miss has informed.
+
+With ``target`` (a one-target set of ``agents.sweep.EVAL_SETS``, such as ``near-high``) every
+throw of the fresh matches is at that set's target, and the report is ``fresh-<set>.md``.
 """
 
 from __future__ import annotations
@@ -67,12 +70,26 @@ class FreshConfig:
     """the method every other is compared with (a method of the sweep)"""
     reps: int = 2000
     """bootstrap resamples of the matches"""
+    target: str | None = None
+    """a one-target set of agents.sweep.EVAL_SETS (near-low, near-high): every throw at its
+    target (default: targets drawn from the env's box); writes fresh-<set>.md and .json"""
     out: Path | None = None
     """output folder (default: docs/results/<the sweep's name>); fresh.md and fresh.json"""
 
     def out_dir(self) -> Path:
         """Where the report goes."""
         return RESULTS_DIR / Path(self.sweep).name if self.out is None else Path(self.out)
+
+    def names(self) -> tuple[str, str]:
+        """The report's and the record's file names (:data:`REPORT`, :data:`RECORD`, or with
+        the target's set: ``fresh-<set>.md``, ``.json``)."""
+        if self.target is None:
+            return REPORT, RECORD
+        report, record = (Path(name) for name in (REPORT, RECORD))
+        return (
+            f"{report.stem}-{self.target}{report.suffix}",
+            f"{record.stem}-{self.target}{record.suffix}",
+        )
 
 
 def _runs(sweep: Path) -> list[dict[str, Any]]:
@@ -91,10 +108,14 @@ def check_config(config: FreshConfig) -> list[dict[str, Any]]:
 
     Raises:
         ConfigError: naming the value: a sweep without finished point-task runs, an unknown
-            condition, fewer than 2 matches, fewer than 100 resamples, a reference method the
-            sweep has no run of, or an output that cannot be written.
+            condition, fewer than 2 matches, fewer than 100 resamples, a ``target`` that is not
+            a one-target set, a reference method the sweep has no run of, or an output that
+            cannot be written.
     """
     with settings_check():
+        if config.target is not None:
+            one_target = [name for name, s in EVAL_SETS.items() if s.target is not None]
+            validation.choice("target", config.target, one_target)
         for condition in config.conditions:
             validation.choice("condition", condition, tuple(MATCH_CONDITIONS))
         if not config.conditions:
@@ -110,7 +131,7 @@ def check_config(config: FreshConfig) -> list[dict[str, Any]]:
     methods = sorted({r["method"] for r in runs})
     if config.reference not in methods:
         raise ConfigError(f"reference = {config.reference!r}: the sweep has runs of {methods} only")
-    for name in (REPORT, RECORD):
+    for name in config.names():
         check_writable(config.out_dir() / name, "out")
     return runs
 
@@ -125,7 +146,14 @@ def play(
         method = METHODS[run["method"]]
         path = run_model_path(method, Path(run["folder"]))
         played = evaluate_run(
-            method, path, config.matches, THROWS, config.conditions, first_seed=FRESH_SEED
+            method,
+            path,
+            config.matches,
+            THROWS,
+            config.conditions,
+            # the set's seed is overridden: only its targets count
+            eval_set="tuning" if config.target is None else config.target,
+            first_seed=FRESH_SEED,
         )
         for condition in config.conditions:
             errors[condition][Path(run["folder"]).name] = played[condition]["error"]
@@ -208,8 +236,13 @@ def report(
         f"fresh matches per condition: match k is seeded {FRESH_SEED:,} + k, which no run, "
         "design or setting had played (the sweep's sets start at "
         f"{min(s.seed for s in EVAL_SETS.values()):,}). The same matches for every method "
-        "(the same robot, targets, start poses and per-step noise). The method: "
-        "`agents/fresh_matches.py`'s docstring.",
+        "(the same robot, targets, start poses and per-step noise)"
+        + (
+            ""
+            if config.target is None
+            else f"; {EVAL_SETS[config.target].about} (the `{config.target}` set's target)"
+        )
+        + ". The method: `agents/fresh_matches.py`'s docstring.",
         "",
         "Cells: median landing error of throw 1 and of throws 2-5 (mm); a method with "
         "training seeds gives the IQM of its seeds' values, then each seed's (throws 2-5). "
@@ -275,8 +308,8 @@ def main(
     progress: Callable[[str], None] | None = None,
     argv: Sequence[str] | None = None,
 ) -> str:
-    """Play the fresh matches, write ``fresh.md`` and ``fresh.json`` into the output folder (and
-    no other file) and return the markdown.
+    """Play the fresh matches, write ``fresh.md`` and ``fresh.json`` (:meth:`FreshConfig.names`)
+    into the output folder (and no other file) and return the markdown.
 
     Raises:
         ConfigError: for a bad setting (:func:`check_config`), before anything runs.
@@ -299,7 +332,8 @@ def main(
         "summary": summary,
         "errors": errors,
     }
+    report_name, record_name = config.names()
     out.mkdir(parents=True, exist_ok=True)
-    write_atomically(out / RECORD, json.dumps(record, indent=1))
-    write_atomically(out / REPORT, text)
+    write_atomically(out / record_name, json.dumps(record, indent=1))
+    write_atomically(out / report_name, text)
     return text

@@ -499,11 +499,39 @@ def test_fresh_matches_play_every_run_on_matches_no_set_has(
         ({"conditions": ("windy",)}, "condition = 'windy'"),
         ({"matches": 1}, "matches"),
         ({"sweep": tmp_path / "none"}, "no finished point-task run"),
+        ({"target": "long"}, "target = 'long'"),
     ):
         bad = dataclasses.replace(config, out=tmp_path / "bad", **change)
         with pytest.raises(ConfigError, match=re.escape(named)):
             fresh_main(bad)
         assert not (tmp_path / "bad").exists()
+
+
+def test_fresh_matches_at_one_target_throw_there_into_their_own_files(
+    eb_sweep: tuple[Path, RunSpec], tmp_path: Path
+) -> None:
+    """With ``target``, every fresh throw is at that set's target (the landings lie about it),
+    into fresh-<set>.md and .json beside an earlier fresh.md, which is kept."""
+    sweep, spec = eb_sweep
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "fresh.md").write_text("kept")
+    name = next(n for n, s in EVAL_SETS.items() if s.target is not None)
+    config = FreshConfig(
+        sweep=sweep, conditions=("realistic",), matches=2, reps=100, out=out, target=name
+    )
+    text = fresh_main(config)
+    assert {p.name for p in out.iterdir()} == {"fresh.md", f"fresh-{name}.json", f"fresh-{name}.md"}
+    assert (out / "fresh.md").read_text() == "kept"
+    assert EVAL_SETS[name].about in text
+    errors = np.asarray(
+        json.loads((out / f"fresh-{name}.json").read_text())["errors"]["realistic"][spec.name]
+    )
+    assert errors.shape == (2, 5) and np.all(np.abs(errors) < 0.05)  # m, about the one target
+    box = json.loads((sweep / "runs" / spec.name / EVAL_SETS["tuning"].file).read_text())[
+        "realistic"
+    ]["error"]
+    assert errors[0][0] != box[0][0]
 
 
 # --- Shipped ---------------------------------------------------------------------------------
