@@ -16,7 +16,7 @@ import json
 import textwrap
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,6 +26,9 @@ from agents.reporting import RESULTS_DIR, Provenance, markdown_table, write_atom
 from agents.sweep import EVAL_SETS, METHODS
 from throw_env import validation
 from throw_env.errors import ConfigError, settings_check
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: The sets of matches a report can be on: those with every condition.
 REPORT_SETS = [name for name, s in EVAL_SETS.items() if s.complete]
@@ -265,14 +268,29 @@ def by_throw(
 
 #: Characters per line of a method's label in a plot's legend.
 LEGEND_WIDTH = 48
+#: The share of a throw-index figure's height kept below its panels for the legend when no
+#: panel is spare.
+LEGEND_STRIP = 0.2
 
 
 def throw_index_plot(
     runs: Sequence[dict[str, Any]], task: str, path: Path, eval_set: str | None = None
 ) -> None:
+    """:func:`throw_index_figure`, written to ``path`` (PNG)."""
+    import matplotlib.pyplot as plt
+
+    fig = throw_index_figure(runs, task, eval_set)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def throw_index_figure(
+    runs: Sequence[dict[str, Any]], task: str, eval_set: str | None = None
+) -> Figure:
     """Adaptation, shown directly: each method's median error against the throw's index in
     every condition of the report's set (or of ``eval_set``; one panel each); a trained
-    method's line is the IQM of its seeds' medians, the band their range."""
+    method's line is the IQM of its seeds' medians, the band their range. The legend lies
+    clear of every panel: in a spare one, or in a strip below them."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -306,17 +324,19 @@ def throw_index_plot(
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
     labels = [textwrap.fill(label, LEGEND_WIDTH) for label in labels]
-    if len(conditions) < axes.size:  # a spare panel holds the legend, clear of every curve
-        axes.flat[len(conditions)].legend(handles, labels, loc="center", fontsize=7)
-    else:
-        fig.legend(handles, labels, loc="lower right", fontsize=7)
     fig.supxlabel("throw in the match", fontsize=8)
     fig.supylabel("median landing error (mm, log)", fontsize=8)
     matches = "" if eval_set is None else f", {EVAL_SETS[eval_set].about}"
     fig.suptitle(f"Error against the throw's index ({task}{matches})", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    if len(conditions) < axes.size:  # a spare panel holds the legend, clear of every curve
+        axes.flat[len(conditions)].legend(handles, labels, loc="center", fontsize=7)
+        fig.tight_layout()
+    else:  # below the panels, in a strip kept free of them
+        fig.legend(
+            handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.04), ncol=2, fontsize=7
+        )
+        fig.tight_layout(rect=(0.0, LEGEND_STRIP, 1.0, 1.0))
+    return fig
 
 
 def set_comparison(runs: Sequence[dict[str, Any]], task: str) -> tuple[list[str], list[list[str]]]:

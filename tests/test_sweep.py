@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from conftest import ROOT, SCRIPTS, signal_when
 
-from agents.match_report import REPORT_SETS, load_runs, match_report
+from agents.match_report import REPORT_SETS, load_runs, match_report, throw_index_figure
 from agents.sweep import (
     EVAL_SETS,
     RunSpec,
@@ -174,6 +174,27 @@ def test_a_basket_run_plays_no_one_target_set(tmp_path):
     assert not any((folder / EVAL_SETS[name].file).exists() for name in NEAR_SETS)
     assert missing_conditions(folder, "basket") == {}
     assert set(missing_conditions(folder, "throw")) == set(NEAR_SETS)
+
+
+@pytest.mark.parametrize("eval_set", [None, "long", "near-high"])
+def test_the_throw_index_legend_is_clear_of_every_panel(eval_set, finished_sweep):
+    """Whether a panel is spare (the report's seven conditions) or not (three, two), the legend
+    of four methods with long labels covers no panel that holds curves."""
+    import matplotlib.pyplot as plt
+
+    sweep, _ = finished_sweep
+    (run,) = load_runs(sweep)
+    methods = ("static_baseline", "newton_adaptive", "empirical_bayes_release")
+    runs = [{**run, "method": m} for m in (*methods, "empirical_bayes_hedged")]
+    fig = throw_index_figure(runs, "throw", eval_set)
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+    legends = fig.legends + [legend for ax in fig.axes if (legend := ax.get_legend()) is not None]
+    assert len(legends) == 1
+    box = legends[0].get_window_extent(renderer)
+    panels = [ax for ax in fig.axes if ax.lines]
+    assert len(panels) == len(EVAL_SETS["test" if eval_set is None else eval_set].condition_names)
+    assert not any(box.overlaps(ax.get_window_extent(renderer)) for ax in panels)
+    plt.close(fig)
 
 
 def test_a_finished_run_of_another_simulator_is_refused(finished_sweep):
