@@ -103,6 +103,22 @@ class EvalSet:
         return self.conditions is None
 
 
+#: The target box's near side, x (m): ThrowArm-v0's shortest target distance.
+NEAR_X = 0.30
+
+
+def _near_corner(seed: int, side: str, z: float) -> EvalSet:
+    """A one-target set at the target box's near ``side`` ("low", "high") corner, height ``z``
+    (m), with realistic and hard robots."""
+    return EvalSet(
+        seed,
+        f"evaluation-near-{side}.json",
+        f"every throw at the target box's near {side} corner, ({NEAR_X:.2f}, {z:.2f}) m",
+        conditions=("realistic", "hard"),
+        target=(NEAR_X, z),
+    )
+
+
 #: The evaluation sets every run plays. Settings (residual scales, correction costs, rewards)
 #: are chosen looking at ``tuning`` only; ``test`` is the set a goal is judged on, whose
 #: numbers no setting was chosen after.
@@ -125,20 +141,8 @@ EVAL_SETS: dict[str, EvalSet] = {
     # the near corners of the target box (ThrowArm-v0's default, x 0.30-0.45 m, z 0.05-0.30
     # m), one target per match, where a bias that moves with the target is furthest from its
     # mean over the box
-    "near-low": EvalSet(
-        6_000_000,
-        "evaluation-near-low.json",
-        "every throw at the target box's near low corner, (0.30, 0.05) m",
-        conditions=("realistic", "hard"),
-        target=(0.30, 0.05),
-    ),
-    "near-high": EvalSet(
-        7_000_000,
-        "evaluation-near-high.json",
-        "every throw at the target box's near high corner, (0.30, 0.30) m",
-        conditions=("realistic", "hard"),
-        target=(0.30, 0.30),
-    ),
+    "near-low": _near_corner(6_000_000, "low", 0.05),
+    "near-high": _near_corner(7_000_000, "high", 0.30),
 }
 #: Seconds to wait for a Ray address to resolve and to accept a connection.
 _ADDRESS_TIMEOUT_S = 5.0
