@@ -5,8 +5,8 @@ A sweep's two sets of 30 matches can disagree by more than its methods differ: u
 robots the release-aware empirical-Bayes update gives 1.58 mm on the tuning matches and 1.18 on
 the test ones, and a design chosen while the test matches were also looked at is not judged by
 them alone. This check plays every finished run of the point task on matches that no run,
-design or setting has seen (match ``k`` of a condition seeded :data:`FRESH_SEED` ``+ k``, above
-every set of ``agents.sweep.EVAL_SETS``), more of them than a sweep plays, and gives each
+design or setting has seen (match ``k`` of a condition seeded :data:`FRESH_SEED` ``+ k``, apart
+from every set of ``agents.sweep.EVAL_SETS``), more of them than a sweep plays, and gives each
 method's value with two intervals of another kind than the sweep report's:
 
 - a method's value is the median landing error of throws 2-5 over the matches (mm); a method
@@ -20,7 +20,10 @@ method's value with two intervals of another kind than the sweep report's:
   goal that a method's later throws miss no more than its first, which no miss has informed.
 
 With ``target`` (a one-target set of ``agents.sweep.EVAL_SETS``, such as ``near-high``) every
-throw of the fresh matches is at that set's target, and the report is ``fresh-<set>.md``.
+throw of the fresh matches is at that set's target, and the report is ``fresh-<set>.md``. The
+matches keep their seeds, so their robots, start poses and noise are those of the fresh
+matches without a target (``fresh.md``'s, in the conditions both play), thrown at another
+target; two targets' reports share their robots.
 """
 
 from __future__ import annotations
@@ -41,13 +44,20 @@ from agents.sweep import EVAL_SETS, METHODS, SWEEPS_DIR, evaluate_run, run_model
 from throw_env import validation
 from throw_env.errors import ConfigError, settings_check
 
-#: Match ``k`` of a condition is seeded this plus ``k``: above every evaluation set's matches.
+#: Match ``k`` of a condition is seeded this plus ``k``: apart from every evaluation set's
+#: matches (the sets are a million seeds apart).
 FRESH_SEED = 5_000_000
 #: Throws per match (the sweeps' 5).
 THROWS = 5
 #: The throws a value is taken over (indices of a match's throws): the later ones, which the
 #: adaptive methods correct, and the first, which none of them has seen a miss before.
 LATER, FIRST = slice(1, None), slice(0, 1)
+#: The conditions played unless others are given (with a target: its set's).
+DEFAULT_CONDITIONS = (
+    "realistic",
+    "held-out: joint damping 0.15 alone",
+    "held-out: bus delay 3 steps alone",
+)
 REPORT = "fresh.md"
 RECORD = "fresh.json"
 
@@ -58,12 +68,9 @@ class FreshConfig:
 
     sweep: Path = SWEEPS_DIR / "match-ebr"
     """the sweep folder (scripts/sweep.py --name)"""
-    conditions: tuple[str, ...] = (
-        "realistic",
-        "held-out: joint damping 0.15 alone",
-        "held-out: bus delay 3 steps alone",
-    )
-    """conditions to play (names of agents.conditions.MATCH_CONDITIONS)"""
+    conditions: tuple[str, ...] | None = None
+    """conditions to play (names of agents.conditions.MATCH_CONDITIONS; default: realistic, the
+    damping and the delay, or with --target the set's own)"""
     matches: int = 100
     """fresh matches per condition"""
     reference: str = "newton_adaptive"
@@ -74,7 +81,16 @@ class FreshConfig:
     """a one-target set of agents.sweep.EVAL_SETS (near-low, near-high): every throw at its
     target (default: targets drawn from the env's box); writes fresh-<set>.md and .json"""
     out: Path | None = None
-    """output folder (default: docs/results/<the sweep's name>); fresh.md and fresh.json"""
+    """output folder (default: docs/results/<the sweep's name>); fresh.md and fresh.json, or
+    fresh-<set>.md and .json with --target"""
+
+    def condition_names(self) -> tuple[str, ...]:
+        """The conditions played: :attr:`conditions`, or the default (module docstring)."""
+        if self.conditions is not None:
+            return self.conditions
+        if self.target is not None:
+            return EVAL_SETS[self.target].condition_names
+        return DEFAULT_CONDITIONS
 
     def out_dir(self) -> Path:
         """Where the report goes."""
@@ -116,9 +132,9 @@ def check_config(config: FreshConfig) -> list[dict[str, Any]]:
         if config.target is not None:
             one_target = [name for name, s in EVAL_SETS.items() if s.target is not None]
             validation.choice("target", config.target, one_target)
-        for condition in config.conditions:
+        for condition in config.condition_names():
             validation.choice("condition", condition, tuple(MATCH_CONDITIONS))
-        if not config.conditions:
+        if not config.condition_names():
             raise ConfigError("conditions = (): give at least one")
         validation.integer("matches", config.matches, minimum=2)
         validation.integer("reps", config.reps, minimum=100)
@@ -141,7 +157,8 @@ def play(
 ) -> dict[str, dict[str, list[list[float]]]]:
     """Every run's fresh matches: ``{condition: {run folder name: (matches, throws) errors,
     m}}``."""
-    errors: dict[str, dict[str, list[list[float]]]] = {c: {} for c in config.conditions}
+    conditions = config.condition_names()
+    errors: dict[str, dict[str, list[list[float]]]] = {c: {} for c in conditions}
     for run in runs:
         method = METHODS[run["method"]]
         path = run_model_path(method, Path(run["folder"]))
@@ -150,12 +167,12 @@ def play(
             path,
             config.matches,
             THROWS,
-            config.conditions,
+            conditions,
             # the set's seed is overridden: only its targets count
             eval_set="tuning" if config.target is None else config.target,
             first_seed=FRESH_SEED,
         )
-        for condition in config.conditions:
+        for condition in conditions:
             errors[condition][Path(run["folder"]).name] = played[condition]["error"]
         progress(f"{Path(run['folder']).name}: played")
     return errors
@@ -233,16 +250,18 @@ def report(
         provenance.block(),
         "",
         f"Sweep `{portable_path(config.sweep)}`, its point-task runs, each on {config.matches} "
-        f"fresh matches per condition: match k is seeded {FRESH_SEED:,} + k, which no run, "
-        "design or setting had played (the sweep's sets start at "
-        f"{min(s.seed for s in EVAL_SETS.values()):,}). The same matches for every method "
-        "(the same robot, targets, start poses and per-step noise)"
+        f"fresh matches per condition: match k is seeded {FRESH_SEED:,} + k, "
         + (
-            ""
+            "which no run, design or setting had played (the sweep's sets are seeded from "
+            f"{', '.join(f'{s.seed:,}' for s in EVAL_SETS.values())} + k)"
             if config.target is None
-            else f"; {EVAL_SETS[config.target].about} (the `{config.target}` set's target)"
+            else f"{EVAL_SETS[config.target].about} (the `{config.target}` set's target): the "
+            "robots, start poses and noise of the fresh matches without a target (fresh.md's "
+            "where it plays the condition), thrown at this one target, which no run, design or "
+            "setting had seen them thrown at"
         )
-        + ". The method: `agents/fresh_matches.py`'s docstring.",
+        + ". The same matches for every method (the same robot, targets, start poses and "
+        "per-step noise). The method: `agents/fresh_matches.py`'s docstring.",
         "",
         "Cells: median landing error of throw 1 and of throws 2-5 (mm); a method with "
         "training seeds gives the IQM of its seeds' values, then each seed's (throws 2-5). "
@@ -329,6 +348,8 @@ def main(
             "out": portable_path(out),
         },
         "first_seed": FRESH_SEED,
+        "conditions": list(config.condition_names()),
+        "target": None if config.target is None else EVAL_SETS[config.target].target,
         "summary": summary,
         "errors": errors,
     }

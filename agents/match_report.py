@@ -178,7 +178,20 @@ def aggregate(
     baseline), ``trained``, and per score key ``(point, low, high)``; a trained method's row
     also holds ``seeds`` (the runs' seeds) and per key ``"{key}/per_seed"`` (each run's score,
     in the seeds' order). ``{task: {"all conditions": ...}}`` holds a trained method's IQM over
-    every (seed, condition) pair."""
+    every (seed, condition) pair.
+
+    Raises:
+        ConfigError: for an ``eval_set`` a run lacks (a basket run has no one-target set), naming
+            the runs.
+    """
+    lacking = [
+        r["folder"] for r in runs if eval_set is not None and eval_set not in r["evaluations"]
+    ]
+    if lacking:
+        raise ConfigError(
+            f"eval_set = {eval_set!r}: the runs {lacking} have no evaluation of it in full "
+            "(give only runs that have it)"
+        )
     by_method: dict[str, list[dict[str, Any]]] = {}
     for run in sorted(runs, key=lambda r: (list(METHODS).index(r["method"]), r["seed"])):
         by_method.setdefault(run["method"], []).append(run)
@@ -268,18 +281,15 @@ def by_throw(
 
 #: Characters per line of a method's label in a plot's legend.
 LEGEND_WIDTH = 48
-#: The share of a throw-index figure's height kept below its panels for the legend when no
-#: panel is spare.
-LEGEND_STRIP = 0.2
 
 
 def throw_index_plot(
     runs: Sequence[dict[str, Any]], task: str, path: Path, eval_set: str | None = None
 ) -> None:
     """:func:`throw_index_figure`, written to ``path`` (PNG)."""
-    import matplotlib.pyplot as plt
-
     fig = throw_index_figure(runs, task, eval_set)
+    import matplotlib.pyplot as plt  # (after the figure chose its backend)
+
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -290,7 +300,7 @@ def throw_index_figure(
     """Adaptation, shown directly: each method's median error against the throw's index in
     every condition of the report's set (or of ``eval_set``; one panel each); a trained
     method's line is the IQM of its seeds' medians, the band their range. The legend lies
-    clear of every panel: in a spare one, or in a strip below them."""
+    clear of every panel: in a spare one, or right of them all."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -300,8 +310,14 @@ def throw_index_figure(
     methods = [m for m in dict.fromkeys(r["method"] for r in runs) if METHODS[m].task == task]
     conditions = list(MATCH_CONDITIONS if eval_set is None else EVAL_SETS[eval_set].condition_names)
     cols = min(4, len(conditions))
+    # constrained layout sizes the panels around the titles, labels and an outside legend
     fig, axes = plt.subplots(
-        -(-len(conditions) // cols), cols, figsize=(12, 5.5), squeeze=False, sharex=True
+        -(-len(conditions) // cols),
+        cols,
+        figsize=(12, 5.5),
+        squeeze=False,
+        sharex=True,
+        layout="constrained",
     )
     for ax, condition in zip(axes.flat, conditions, strict=False):
         for method in methods:
@@ -330,12 +346,8 @@ def throw_index_figure(
     fig.suptitle(f"Error against the throw's index ({task}{matches})", fontsize=9)
     if len(conditions) < axes.size:  # a spare panel holds the legend, clear of every curve
         axes.flat[len(conditions)].legend(handles, labels, loc="center", fontsize=7)
-        fig.tight_layout()
-    else:  # below the panels, in a strip kept free of them
-        fig.legend(
-            handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.04), ncol=2, fontsize=7
-        )
-        fig.tight_layout(rect=(0.0, LEGEND_STRIP, 1.0, 1.0))
+    else:  # right of the panels, which the layout narrows to make room for it
+        fig.legend(handles, labels, loc="outside right center", fontsize=7)
     return fig
 
 
@@ -431,7 +443,9 @@ def match_report(
         "",
         f"This report is on the `{eval_set}` set of matches ({EVAL_SETS[eval_set].about}; "
         f"match k of a condition is seeded {EVAL_SETS[eval_set].seed:,} + k). Every run also "
-        "plays the other sets of `agents.sweep.EVAL_SETS`, compared at the end. "
+        "plays the other sets of `agents.sweep.EVAL_SETS` (a basket run not the one-target "
+        "ones): the sets with every condition are compared at the end, the others have "
+        "their own sections. "
         "Each run is evaluated on the same held-out matches per condition: "
         f"{matches} matches of {throws} throws, one robot and one perturbation draw per match; "
         "match k of a condition is the same robot, the same targets and start poses and the "
@@ -473,19 +487,21 @@ def match_report(
             f"![performance profile]({_profile_name(task)})",
             "",
         ]
+    # match.json: the report set's table, and each one-target set's rows as "{set}: {condition}"
+    record = {task: dict(conditions) for task, conditions in table.items()}
     for task in table:
-        mine = [r for r in runs if METHODS[r["method"]].task == task]
+        mine = _of_task(runs, task)
         for name in _extra_sets(runs, task):
             if EVAL_SETS[name].throws is None:  # the report's length: its tables, with intervals
+                rows_of_set = aggregate(mine, name)[task]
+                record[task].update({f"{name}: {c}": rows for c, rows in rows_of_set.items()})
                 lines += [
                     f"## The {name} matches ({task}: {EVAL_SETS[name].about})",
                     "",
                     f"Match k of a condition is seeded {EVAL_SETS[name].seed:,} + k; cells and "
                     "intervals as in the tables above.",
                     "",
-                    *condition_tables(
-                        aggregate(mine, name)[task], task == "basket", later, f"{name}: "
-                    ),
+                    *condition_tables(rows_of_set, task == "basket", later, f"{name}: "),
                 ]
                 continue
             n = len(_cells(mine[0], name)[EVAL_SETS[name].condition_names[0]]["error"][0])
@@ -520,7 +536,7 @@ def match_report(
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         write_atomically(out / "match.md", text)
-        write_atomically(out / "match.json", json.dumps(table, indent=1))
+        write_atomically(out / "match.json", json.dumps(record, indent=1))
         for task in table:
             performance_profile(runs, task, out / _profile_name(task))
             throw_index_plot(runs, task, out / _index_name(task))
@@ -564,16 +580,22 @@ def condition_tables(
         title = (
             f"### {prefix}{condition}"
             if condition != ALL
-            else f"### {prefix}All conditions (a trained method's IQM over every seed and condition)"
+            else f"### {prefix}All conditions "
+            "(a trained method's IQM over every seed and condition)"
         )
         lines += [title, "", markdown_table(header, rows), ""]
     return lines
 
 
+def _of_task(runs: Sequence[dict[str, Any]], task: str) -> list[dict[str, Any]]:
+    """The runs of ``task``'s methods."""
+    return [r for r in runs if METHODS[r["method"]].task == task]
+
+
 def _extra_sets(runs: Sequence[dict[str, Any]], task: str) -> list[str]:
     """The sets of matches with only some conditions (longer matches, or one target) that every
     run of ``task`` has."""
-    mine = [r for r in runs if METHODS[r["method"]].task == task]
+    mine = _of_task(runs, task)
     return [
         name
         for name, s in EVAL_SETS.items()

@@ -10,12 +10,12 @@ method (:data:`METHODS`) with one training seed; the analytic baselines are runs
 training. Each run writes ``{sweep}/runs/{method}__s{seed}/``: the training run folder
 (``agents.training``), one evaluation file per set of matches (:data:`EVAL_SETS`: every throw's
 landing error and, on the basket, whether it scored, per condition and match; a set with one
-target, :attr:`EvalSet.target`, is the point task's only) and, last, ``done.json``. Re-running the same
-command skips the runs that have ``done.json``. A run folder without it keeps its training if
-its record says the training finished (``status: finished``) with the settings asked for (env,
-algorithm, seed, budget, hyperparameters, env keyword arguments), and only its evaluation is
-done again; any other run folder without ``done.json`` (an interrupted or failed training, one
-made with other settings, a baseline's cut evaluation) is moved aside to
+target, :attr:`EvalSet.target`, is the point task's only) and, last, ``done.json``.
+Re-running the same command skips the runs that have ``done.json``. A run folder without it
+keeps its training if its record says the training finished (``status: finished``) with the
+settings asked for (env, algorithm, seed, budget, hyperparameters, env keyword arguments), and
+only its evaluation is done again; any other run folder without ``done.json`` (an interrupted or
+failed training, one made with other settings, a baseline's cut evaluation) is moved aside to
 ``{name}.incomplete-{time}``, never deleted, and the run starts again: nothing is lost and an
 interrupted sweep resumes. The report (``agents.match_report``) is built from the saved runs.
 
@@ -119,9 +119,9 @@ def _near_corner(seed: int, side: str, z: float) -> EvalSet:
     )
 
 
-#: The evaluation sets every run plays. Settings (residual scales, correction costs, rewards)
-#: are chosen looking at ``tuning`` only; ``test`` is the set a goal is judged on, whose
-#: numbers no setting was chosen after.
+#: The evaluation sets every run plays (a one-target set: the point task's runs only). Settings
+#: (residual scales, correction costs, rewards) are chosen looking at ``tuning`` only; ``test``
+#: is the set a goal is judged on, whose numbers no setting was chosen after.
 EVAL_SETS: dict[str, EvalSet] = {
     "tuning": EvalSet(
         2_000_000, "evaluation.json", "the matches the methods' settings were chosen on"

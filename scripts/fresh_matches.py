@@ -3,7 +3,7 @@ intervals over matches for the paired differences between methods.
 
     python scripts/fresh_matches.py       # sweeps/match-ebr -> docs/results/match-ebr/fresh.md
     python scripts/fresh_matches.py --sweep sweeps/match-gated --conditions realistic --matches 50
-    python scripts/fresh_matches.py --sweep sweeps/match-ebh --target near-high --conditions realistic hard
+    python scripts/fresh_matches.py --sweep sweeps/match-ebh --target near-high  # its conditions
 
 Writes fresh.md and fresh.json (with --target: fresh-<set>.md and .json) into --out (default
 docs/results/<the sweep's name>), nothing else. How: agents/fresh_matches.py's docstring.

@@ -43,7 +43,7 @@ from agents.empirical_bayes import (
     target_centre,
     with_classical,
 )
-from agents.fresh_matches import FreshConfig
+from agents.fresh_matches import FRESH_SEED, FreshConfig
 from agents.fresh_matches import main as fresh_main
 from agents.match_report import match_report
 from agents.shipping import PRIOR_SUFFIX, ship
@@ -510,28 +510,33 @@ def test_fresh_matches_play_every_run_on_matches_no_set_has(
 def test_fresh_matches_at_one_target_throw_there_into_their_own_files(
     eb_sweep: tuple[Path, RunSpec], tmp_path: Path
 ) -> None:
-    """With ``target``, every fresh throw is at that set's target (the landings lie about it),
-    into fresh-<set>.md and .json beside an earlier fresh.md, which is kept."""
-    sweep, spec = eb_sweep
+    """With ``target``, every fresh match is the fresh match of its seed thrown at that set's
+    target (its first throw, the static baseline's, is a hand-built match's at the target and
+    not the one without it), into fresh-<set>.md and .json beside an earlier fresh.md, which is
+    kept; with no conditions given, the set's own are played."""
+    sweep, _ = eb_sweep
     out = tmp_path / "out"
     out.mkdir()
     (out / "fresh.md").write_text("kept")
     name = next(n for n, s in EVAL_SETS.items() if s.target is not None)
-    config = FreshConfig(
-        sweep=sweep, conditions=("realistic",), matches=2, reps=100, out=out, target=name
-    )
+    config = FreshConfig(sweep=sweep, matches=2, reps=100, out=out, target=name)
     text = fresh_main(config)
     assert {p.name for p in out.iterdir()} == {"fresh.md", f"fresh-{name}.json", f"fresh-{name}.md"}
     assert (out / "fresh.md").read_text() == "kept"
     assert EVAL_SETS[name].about in text
-    errors = np.asarray(
-        json.loads((out / f"fresh-{name}.json").read_text())["errors"]["realistic"][spec.name]
-    )
-    assert errors.shape == (2, 5) and np.all(np.abs(errors) < 0.05)  # m, about the one target
-    box = json.loads((sweep / "runs" / spec.name / EVAL_SETS["tuning"].file).read_text())[
-        "realistic"
-    ]["error"]
-    assert errors[0][0] != box[0][0]
+    record = json.loads((out / f"fresh-{name}.json").read_text())
+    assert list(record["errors"]) == record["conditions"] == list(EVAL_SETS[name].condition_names)
+    assert tuple(record["target"]) == EVAL_SETS[name].target
+    condition = record["conditions"][0]
+    first = record["errors"][condition]["newton_adaptive__s0"][0][0]  # match 0, throw 1
+    for kwargs, same in ((EVAL_SETS[name].env_kwargs(), True), ({}, False)):
+        env = gym.make(
+            "ThrowArmMatch-v0", **match_env_kwargs(condition, "throw"), throws=5, **kwargs
+        )
+        env.reset(seed=FRESH_SEED)
+        _, _, _, _, info = env.step(np.zeros(3, dtype=np.float32))
+        env.close()
+        assert (info["landing_error"] == first) is same
 
 
 # --- Shipped ---------------------------------------------------------------------------------

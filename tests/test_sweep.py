@@ -12,12 +12,19 @@ import numpy as np
 import pytest
 from conftest import ROOT, SCRIPTS, signal_when
 
-from agents.match_report import REPORT_SETS, load_runs, match_report, throw_index_figure
+from agents.match_report import (
+    REPORT_SETS,
+    aggregate,
+    load_runs,
+    match_report,
+    throw_index_figure,
+)
 from agents.sweep import (
     EVAL_SETS,
     RunSpec,
     SweepConfig,
     evaluate_run,
+    match_env_kwargs,
     missing_conditions,
     plan_runs,
     run_one,
@@ -146,19 +153,37 @@ def test_the_one_target_sets_throw_there_and_are_reported(finished_sweep, tmp_pa
         assert f"## The {name} matches (throw: {eval_set.about})" in text
         assert f"### {name}: realistic" in text
         assert f"match_by_throw_{name}_throw.png" in text
+        record = json.loads((tmp_path / "a" / "match.json").read_text())["throw"]
+        assert set(record[f"{name}: realistic"]) == {spec.method}
+    (run,) = load_runs(sweep)
+    with pytest.raises(
+        ConfigError, match=rf"eval_set = '{NEAR_SETS[0]}': the runs \['{run['folder']}'\]"
+    ):
+        aggregate([{**run, "evaluations": {}}], NEAR_SETS[0])
     import gymnasium as gym
 
     import agents
     from agents.sweep import METHODS
 
     gym.register_envs(agents)
-    kwargs = {"preset": "hard", "throws": 3, **EVAL_SETS[NEAR_SETS[0]].env_kwargs()}
-    env = gym.make("ThrowArmMatch-v0", **kwargs)
-    obs, _ = env.reset(seed=0)
-    for _ in range(3):
-        assert (obs[0], obs[1]) == _target(NEAR_SETS[0])
+    name = NEAR_SETS[0]
+    seed = EVAL_SETS[name].seed
+    static = METHODS["static_baseline"]
+    played = evaluate_run(static, None, 1, 3, ["hard"], eval_set=name)["hard"]["error"][0]
+    # the same robot (seed) with targets drawn from the box: other landings
+    box = evaluate_run(static, None, 1, 3, ["hard"], first_seed=seed)["hard"]["error"][0]
+    assert all(a != b for a, b in zip(played, box, strict=True))
+    env = gym.make(
+        "ThrowArmMatch-v0",
+        **match_env_kwargs("hard", "throw"),
+        throws=3,
+        **EVAL_SETS[name].env_kwargs(),
+    )
+    obs, _ = env.reset(seed=seed)
+    for error in played:  # the set's matches are this env's, every throw at the one target
+        assert (obs[0], obs[1]) == _target(name)
         obs, _, _, _, info = env.step(np.zeros(3, dtype=np.float32))
-        assert 0.0 < abs(info["landing_point"][0] - _target(NEAR_SETS[0])[0]) < 0.05
+        assert info["landing_error"] == error
     env.close()
     basket = METHODS["newton_adaptive_basket"]
     with pytest.raises(ConfigError, match=rf"eval_set = '{NEAR_SETS[0]}' throws at one target"):
@@ -187,6 +212,7 @@ def test_the_throw_index_legend_is_clear_of_every_panel(eval_set, finished_sweep
     methods = ("static_baseline", "newton_adaptive", "empirical_bayes_release")
     runs = [{**run, "method": m} for m in (*methods, "empirical_bayes_hedged")]
     fig = throw_index_figure(runs, "throw", eval_set)
+    fig.draw_without_rendering()  # the layout places the panels and the legend when drawn
     renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
     legends = fig.legends + [legend for ax in fig.axes if (legend := ax.get_legend()) is not None]
     assert len(legends) == 1
