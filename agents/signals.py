@@ -8,10 +8,27 @@ import signal
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
+#: The signal :func:`raise_interrupt` last took inside :func:`signals_raise_interrupt`, by name
+#: (None: none yet). Python runs a signal's handler wherever the main thread is, and where it
+#: is inside a ``__del__`` or a weakref callback the ``KeyboardInterrupt`` is printed and
+#: dropped ("Exception ignored in ..."): a loop that calls :func:`check_interrupt` stops even
+#: then, at its next check.
+_pending: str | None = None
+
 
 def raise_interrupt(signum: int, frame: object) -> None:
-    """A signal handler: raise ``KeyboardInterrupt`` named after the signal (``SIGTERM``)."""
-    raise KeyboardInterrupt(signal.Signals(signum).name)
+    """A signal handler: raise ``KeyboardInterrupt`` named after the signal (``SIGTERM``), and
+    remember it for :func:`check_interrupt`."""
+    global _pending
+    _pending = signal.Signals(signum).name
+    raise KeyboardInterrupt(_pending)
+
+
+def check_interrupt() -> None:
+    """Raise ``KeyboardInterrupt`` (named after the signal) if a signal came inside
+    :func:`signals_raise_interrupt`: its first one may have been dropped (:data:`_pending`)."""
+    if _pending is not None:
+        raise KeyboardInterrupt(_pending)
 
 
 @contextmanager
@@ -22,12 +39,15 @@ def signals_raise_interrupt(
     handlers are restored on leaving. Installed explicitly: a job started in the background
     inherits SIGINT ignored. ``enabled=False`` changes nothing (a caller off the main thread,
     where handlers cannot be installed)."""
+    global _pending
     if not enabled:
         yield
         return
+    _pending = None
     previous = {s: signal.signal(s, raise_interrupt) for s in signals}
     try:
         yield
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
+        _pending = None

@@ -50,7 +50,7 @@ from agents.hyperparameters import (
 from agents.reporting import Provenance
 from agents.runs import RunRecord, Status, jsonable
 from agents.shipping import SHIP_DIR, ship
-from agents.signals import signals_raise_interrupt
+from agents.signals import check_interrupt, signals_raise_interrupt
 from agents.vec_envs import (
     N_ENVS_PER_CPU,
     VECTOR_ENV_IDS,
@@ -322,6 +322,23 @@ def update_timer() -> Any:
     return UpdateTimer()
 
 
+def interrupt_check() -> Any:
+    """A callback that stops training at the next step once a signal has come
+    (:func:`agents.signals.check_interrupt`), where its ``KeyboardInterrupt`` was dropped: a
+    signal handled inside a ``__del__`` is lost otherwise, and the run trains on to its end."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class InterruptCheck(BaseCallback):
+        def _on_step(self) -> bool:
+            check_interrupt()
+            return True
+
+        def _on_rollout_end(self) -> None:
+            check_interrupt()  # (before the gradient updates)
+
+    return InterruptCheck()
+
+
 def train(
     config: TrainConfig, argv: list[str] | None = None, handle_signals: bool = False
 ) -> RunRecord:
@@ -426,6 +443,8 @@ def train(
         )
     timer = update_timer()
     callbacks.append(timer)
+    if handle_signals:
+        callbacks.append(interrupt_check())
     t0 = time.time()
     status: Status = "failed"  # until learn returns or is interrupted
     with signals_raise_interrupt(enabled=handle_signals):

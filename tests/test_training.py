@@ -22,7 +22,8 @@ from agents.hyperparameters import load_hyperparams, parse_env_kwargs, split_hyp
 from agents.models import load_model, parse_model_name
 from agents.runs import RunRecord
 from agents.shipping import PRIOR_SUFFIX, ship
-from agents.training import TrainConfig, plan_of, train
+from agents.signals import check_interrupt, signals_raise_interrupt
+from agents.training import TrainConfig, interrupt_check, plan_of, train
 from agents.vec_envs import close_quietly, make_vec_env
 from throw_env.errors import ConfigError
 
@@ -218,6 +219,32 @@ def test_an_interrupted_run_saves_everything_and_exits_130(how, tmp_path):
     assert 0 < record.timesteps < 100000 and record.budget == 100000
     assert load_model(run / "model.zip").num_timesteps == record.timesteps
     assert not (tmp_path / "models").exists() and "models/ is left as it was" in stderr
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # the drop itself
+def test_a_signal_whose_interrupt_python_drops_still_stops_the_training():
+    """Python runs a signal's handler wherever the main thread is; inside a ``__del__`` the
+    ``KeyboardInterrupt`` it raises is printed and dropped (as happened once to a SIGTERM sent
+    to train.py, which then trained on). The training's interrupt check raises it again at its
+    next step; outside the handlers' block nothing is pending."""
+
+    class Dropper:
+        def __del__(self) -> None:
+            os.kill(os.getpid(), signal.SIGTERM)
+            sum(range(10))  # bytecode for the handler to run in, inside __del__
+
+    check = interrupt_check()
+    with signals_raise_interrupt():
+        check._on_step()  # no signal yet: nothing raised
+        try:
+            Dropper()
+            dropped = True
+        except KeyboardInterrupt:
+            dropped = False  # (had the handler run after __del__ returned)
+        with pytest.raises(KeyboardInterrupt, match="SIGTERM"):
+            check._on_step()
+    assert dropped
+    check_interrupt()  # the block's end cleared it
 
 
 def test_a_crash_inside_training_is_recorded_failed_and_shows_its_traceback(tmp_path):
