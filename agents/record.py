@@ -26,6 +26,7 @@ import tyro
 
 import agents
 from agents.files import exclusive
+from agents.signals import check_interrupt
 from baselines.policy import AnalyticThrowPolicy
 from throw_env import hurocup, validation
 from throw_env.errors import settings_check
@@ -343,6 +344,7 @@ def _episodes(
                         recorder.describe_episode(_throw_note(env, k, steps, action))
                     obs, _, terminated, truncated, info = env.step(action)
                     steps += 1
+                    check_interrupt()  # a signal whose interrupt Python dropped
                     if is_match:  # each step is a throw
                         info["match"] = k
                         info["steps"] = info.get("inner_steps", 0)

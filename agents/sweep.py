@@ -49,7 +49,7 @@ from typing import TYPE_CHECKING, Any
 from agents.conditions import MATCH_CONDITIONS
 from agents.files import exclusive, read_json
 from agents.reporting import Provenance, write_atomically
-from agents.signals import raise_interrupt, signals_raise_interrupt
+from agents.signals import check_interrupt, raise_interrupt, signals_raise_interrupt
 from baselines.evaluation import play_episode
 from throw_env import validation
 from throw_env.errors import ConfigError, settings_check
@@ -1125,6 +1125,7 @@ def _run_on_ray(config: SweepConfig, todo: list[RunSpec], runs_dir: Path, sweep_
                 # Wait in short slices: a signal reaches Python only between calls into Ray.
                 ready: list[Any] = []
                 while not ready:
+                    check_interrupt()  # a SIGTERM whose interrupt Python dropped
                     ready, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
                 spec = pending.pop(ready[0])
                 try:
