@@ -40,7 +40,14 @@ from agents.conditions import MATCH_CONDITIONS
 from agents.files import check_writable, portable_path, read_json
 from agents.match_report import iqm
 from agents.reporting import RESULTS_DIR, Provenance, markdown_table, write_atomically
-from agents.sweep import EVAL_SETS, METHODS, SWEEPS_DIR, evaluate_run, run_model_path
+from agents.sweep import (
+    EVAL_SETS,
+    METHODS,
+    ONE_TARGET_SETS,
+    SWEEPS_DIR,
+    evaluate_run,
+    run_model_path,
+)
 from throw_env import validation
 from throw_env.errors import ConfigError, settings_check
 
@@ -130,8 +137,7 @@ def check_config(config: FreshConfig) -> list[dict[str, Any]]:
     """
     with settings_check():
         if config.target is not None:
-            one_target = [name for name, s in EVAL_SETS.items() if s.target is not None]
-            validation.choice("target", config.target, one_target)
+            validation.choice("target", config.target, list(ONE_TARGET_SETS))
         for condition in config.condition_names():
             validation.choice("condition", condition, tuple(MATCH_CONDITIONS))
         if not config.condition_names():

@@ -144,6 +144,8 @@ EVAL_SETS: dict[str, EvalSet] = {
     "near-low": _near_corner(6_000_000, "low", 0.05),
     "near-high": _near_corner(7_000_000, "high", 0.30),
 }
+#: The sets whose every throw is at one target (:attr:`EvalSet.target`), by name.
+ONE_TARGET_SETS = tuple(name for name, s in EVAL_SETS.items() if s.target is not None)
 #: Seconds to wait for a Ray address to resolve and to accept a connection.
 _ADDRESS_TIMEOUT_S = 5.0
 

@@ -50,6 +50,7 @@ from agents.shipping import PRIOR_SUFFIX, ship
 from agents.sweep import (
     EVAL_SETS,
     METHODS,
+    ONE_TARGET_SETS,
     RunSpec,
     SweepConfig,
     _fit_prior,
@@ -518,7 +519,7 @@ def test_fresh_matches_at_one_target_throw_there_into_their_own_files(
     out = tmp_path / "out"
     out.mkdir()
     (out / "fresh.md").write_text("kept")
-    name = next(n for n, s in EVAL_SETS.items() if s.target is not None)
+    name = ONE_TARGET_SETS[0]
     config = FreshConfig(sweep=sweep, matches=2, reps=100, out=out, target=name)
     text = fresh_main(config)
     assert {p.name for p in out.iterdir()} == {"fresh.md", f"fresh-{name}.json", f"fresh-{name}.md"}

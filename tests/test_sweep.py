@@ -21,6 +21,7 @@ from agents.match_report import (
 )
 from agents.sweep import (
     EVAL_SETS,
+    ONE_TARGET_SETS,
     RunSpec,
     SweepConfig,
     evaluate_run,
@@ -120,7 +121,7 @@ def test_the_long_matches_are_ten_throws_and_plotted_by_throw(finished_sweep, tm
     assert "match_by_throw_long" not in match_report(sweep, tmp_path / "b")
 
 
-NEAR_SETS = [name for name, s in EVAL_SETS.items() if s.target is not None]
+NEAR_SETS = ONE_TARGET_SETS
 
 
 def _target(name: str) -> tuple[float, float]:
