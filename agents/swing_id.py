@@ -1,0 +1,561 @@
+"""Identify the robot from its own swings, then aim each throw on a twin of it: the study
+behind ``docs/results/swing-id.md`` (``python scripts/swing_id.py``).
+
+Every update in ``agents.adaptive`` and ``agents.empirical_bayes`` learns about a robot from one
+number per throw, the landing (and, release-aware, the release's errors). The swing says more:
+about 150 control steps of joint angles, speeds and torques. Under the joint-space law the
+torque the analytic model does not account for,
+
+    r = tau - tau_model(q, qd, qdd)     (tau_model: the nominal Lagrange-Euler model, ball held)
+
+is what the robot adds that the model lacks. For a rotor inertia error ``dI``, viscous damping
+``b`` and Coulomb friction ``f``, per joint ``j``:
+
+    r_j = dI_j qdd_j + b_j qd_j + f_j tanh(qd_j / W)          (W = :data:`FRICTION_WIDTH`)
+
+fitted by least squares over every control step of every past swing (``qdd`` the mean
+acceleration over a step, ``(qd_{k+1} - qd_k) / dt``; ``q`` and ``qd`` the step's midpoints;
+``tau`` the torque the joints got in it, which a Dynamixel reports as its present current). The
+bus delay is the lag, in whole control steps, that best lines the applied torques up with the
+commanded ones. The gripper's latency is the releases' mean lateness less the twin's own.
+
+The **twin** is the point task's env with a robot made of those estimates and nothing else:
+the nominal value for every other perturbation (link masses, centres of mass, the ball's mass,
+the supply voltage), no torque noise and no jitter; the world's air density and drag as the
+condition has them (the venue's, not the robot's). Each throw after the first is aimed by the
+secant method on the release speed's scale (:class:`baselines.planning.ReleaseCorrection`), so
+that the twin lands on the target from the throw's own start pose. The first throw is the static
+baseline's: nothing is known yet.
+
+The study plays the sweep's held-out matches (``agents.sweep.EVAL_SETS``) throw by throw, as
+``agents.noise_floor.MatchReplay`` rebuilds them: the same robot, targets, start poses and
+per-step noise as every method of the sweep met, so its errors compare with the sweep's
+evaluation files match for match. A check runs with it: each match's first throw, the static
+baseline's, must equal the sweep's static baseline's to the bit.
+
+The twin is the simulator's own model with estimated parameters, so its structure is exactly
+the robot's: on hardware, what the model's structure gets wrong would add to what is left here.
+It plays the point task only.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, cast
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from agents.conditions import MATCH_CONDITIONS
+from agents.files import check_writable, portable_path, read_json
+from agents.fresh_matches import summarise
+from agents.noise_floor import Group, MatchReplay
+from agents.reporting import RESULTS_DIR, ROOT, Provenance, markdown_table, write_atomically
+from agents.sweep import EVAL_SETS, METHODS, SWEEPS_DIR
+from baselines.dynamics import inverse_dynamics_batch
+from baselines.evaluation import play_episode
+from baselines.planning import ReleaseCorrection, nominal_params_with_ball
+from baselines.policy import AnalyticThrowPolicy
+from throw_env import validation
+from throw_env.errors import ConfigError, settings_check
+from throw_env.perturbations import Perturbation
+from throw_env.throw_arm_v0 import _OBS, ThrowArmEnv
+
+#: Joint speed (rad/s) over which the friction term turns from one sign to the other.
+FRICTION_WIDTH = 0.05
+#: The longest bus delay the study looks for, control steps (the env buffers up to 3).
+MAX_DELAY_STEPS = 3
+#: The secant search on the speed scale: its bounds, first step, iterations and tolerance (m).
+SCALE_BOUNDS = (0.8, 1.2)
+SCALE_STEP = 0.01
+SECANT_ITERATIONS = 6
+SECANT_TOLERANCE = 1e-6
+_Q = [_OBS["q_shoulder"], _OBS["q_elbow"]]
+_QD = [_OBS["qd_shoulder"], _OBS["qd_elbow"]]
+
+
+@dataclasses.dataclass
+class Swing:
+    """One throw's swing, control step by control step up to the release: ``q``, ``qd``
+    ``(n + 1, 2)`` (rad, rad/s) at the steps' starts and the last one's end, and the torques of
+    each step ``applied`` (at the joints, after the bus) and ``commanded`` (the policy's), ``(n,
+    2)``, N m."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    applied: np.ndarray
+    commanded: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class Estimate:
+    """A robot as its swings tell it: per joint, the rotor inertia as a multiple of the nominal
+    one, the viscous damping (N m s/rad) and the Coulomb friction (N m); the bus delay (control
+    steps)."""
+
+    armature_scale: tuple[float, float]
+    damping: tuple[float, float]
+    frictionloss: tuple[float, float]
+    delay_steps: int
+
+
+def bus_delay(swings: Sequence[Swing], max_steps: int = MAX_DELAY_STEPS) -> int:
+    """The lag ``d`` (control steps, 0 to ``max_steps``) whose commanded torques ``c_{k-d}`` are
+    closest (least squares) to the applied ``a_k``, over the steps every lag can be compared at."""
+    costs = []
+    for d in range(max_steps + 1):
+        cost = 0.0
+        for s in swings:
+            a, c = s.applied[max_steps:], s.commanded[max_steps - d : len(s.commanded) - d]
+            cost += float(np.sum((a - c) ** 2))
+        costs.append(cost)
+    return int(np.argmin(costs))
+
+
+def identify(swings: Sequence[Swing], env: ThrowArmEnv) -> Estimate:
+    """The robot of ``swings`` (module docstring), with ``env``'s nominal model as the
+    reference: the least-squares fit of ``r_j`` per joint, negative damping and friction
+    clipped to 0 and the inertia scale to at least 0.05."""
+    params = nominal_params_with_ball(env)
+    dt = env.dt
+    rows: list[list[np.ndarray]] = [[], []]
+    residuals: list[list[np.ndarray]] = [[], []]
+    for s in swings:
+        n = len(s.applied)
+        qdd = (s.qd[1 : n + 1] - s.qd[:n]) / dt
+        q_mid, qd_mid = 0.5 * (s.q[:n] + s.q[1 : n + 1]), 0.5 * (s.qd[:n] + s.qd[1 : n + 1])
+        r = s.applied - inverse_dynamics_batch(params, q_mid, qd_mid, qdd)
+        for j in range(2):
+            w = qd_mid[:, j]
+            rows[j].append(np.column_stack([qdd[:, j], w, np.tanh(w / FRICTION_WIDTH)]))
+            residuals[j].append(r[:, j])
+    coef = np.array(
+        [
+            np.linalg.lstsq(np.vstack(rows[j]), np.concatenate(residuals[j]), rcond=None)[0]
+            for j in range(2)
+        ]
+    )
+    nominal = env.physics.nominal_model.dof_armature[list(env.physics.arm_dofs)]
+    scale = np.maximum(1.0 + coef[:, 0] / nominal, 0.05)
+    damping, friction = np.maximum(coef[:, 1], 0.0), np.maximum(coef[:, 2], 0.0)
+    return Estimate(
+        armature_scale=(float(scale[0]), float(scale[1])),
+        damping=(float(damping[0]), float(damping[1])),
+        frictionloss=(float(friction[0]), float(friction[1])),
+        delay_steps=bus_delay(swings),
+    )
+
+
+def play_recorded(
+    env: gym.Env, policy: AnalyticThrowPolicy, obs: np.ndarray, scale: float
+) -> tuple[dict[str, Any], Swing]:
+    """Throw from ``obs`` (a reset's) with the release speed scaled by ``scale``, as the release
+    residual does (``ReleaseResidualWrapper.step``); the final ``info`` and the swing."""
+    physics = cast(ThrowArmEnv, env.unwrapped).physics
+    policy.start_episode(obs, correction=ReleaseCorrection(scale, 0.0, 0.0))
+    q, qd = [obs[_Q].astype(float)], [obs[_QD].astype(float)]
+    applied: list[np.ndarray] = []
+    commanded: list[np.ndarray] = []
+
+    def record(info: dict[str, Any]) -> None:
+        if info.get("released") or physics.released:
+            return
+        state = physics.joint_state()
+        q.append(np.array(state[0]))
+        qd.append(np.array(state[1]))
+        applied.append(physics.applied_torque)
+        commanded.append(np.array(policy.episode().last_torque))
+
+    end = play_episode(env, policy, obs, on_step=record)
+    n = len(applied)
+    swing = Swing(
+        np.array(q[: n + 1]), np.array(qd[: n + 1]), np.array(applied), np.array(commanded)
+    )
+    return end.info, swing
+
+
+class Twin:
+    """The point task's env with an estimated robot (module docstring), and the baseline that
+    throws in it: ``miss(...)`` is where a throw would land on the estimate.
+
+    Args:
+        env_kwargs: the real throw env's keyword arguments but the preset and the ranges.
+    """
+
+    def __init__(self, **env_kwargs: Any):
+        self.env = gym.make("ThrowArm-v0", preset="nominal", **env_kwargs)
+        self.base = cast(ThrowArmEnv, self.env.unwrapped)
+        self.policy = AnalyticThrowPolicy(self.env)
+
+    def robot(self, estimate: Estimate, world: Perturbation, latency: float) -> Perturbation:
+        """The twin's robot: ``estimate``, the gripper's ``latency`` (s), ``world``'s air
+        density and drag, the nominal value of everything else."""
+        return Perturbation.of(
+            {
+                "damping": estimate.damping,
+                "frictionloss": estimate.frictionloss,
+                "armature_scale": estimate.armature_scale,
+                "link_mass_scale": (1.0, 1.0),
+                "com_offset": (0.0, 0.0),
+                "ball_mass_scale": 1.0,
+                "air_density": world.air_density,
+                "torque_noise": 0.0,
+                "delay_steps": estimate.delay_steps,
+                "supply_voltage_offset": 0.0,
+                "release_latency": max(latency, 0.0),
+                "release_jitter": 0.0,
+                "drag_scale": world.drag_scale,
+            }
+        )
+
+    def throw(
+        self, robot: Perturbation, target: np.ndarray, q_start: np.ndarray, scale: float
+    ) -> dict[str, Any]:
+        """The twin's throw at ``target`` from rest at ``q_start``: its final ``info``."""
+        self.env.reset(seed=0, options={"perturbation": robot, "target": target})
+        physics = self.base.physics
+        physics.set_start_state(q_start)
+        mujoco.mj_forward(self.base.model, self.base.data)
+        physics.release_delay = robot.release_latency
+        self.policy.reset()
+        info, _ = play_recorded(self.env, self.policy, self.base._get_obs(), scale)
+        return info
+
+    def miss(
+        self, robot: Perturbation, target: np.ndarray, q_start: np.ndarray, scale: float
+    ) -> float:
+        """Signed horizontal miss (m) of :meth:`throw`; ``inf`` with no landing."""
+        info = self.throw(robot, target, q_start, scale)
+        point = info.get("landing_point")
+        return math.inf if point is None else float(point[0] - target[0])
+
+    def aim(self, robot: Perturbation, target: np.ndarray, q_start: np.ndarray) -> float:
+        """The speed scale in :data:`SCALE_BOUNDS` whose twin throw lands on ``target`` (the
+        secant method from 1 and 1 + :data:`SCALE_STEP`; 1 if the twin never lands)."""
+        low, high = SCALE_BOUNDS
+        s0, s1 = 1.0, 1.0 + SCALE_STEP
+        m0, m1 = self.miss(robot, target, q_start, s0), self.miss(robot, target, q_start, s1)
+        if not (math.isfinite(m0) and math.isfinite(m1)):
+            return 1.0
+        for _ in range(SECANT_ITERATIONS):
+            if abs(m1) < SECANT_TOLERANCE or m1 == m0:
+                break
+            s0, s1, m0 = s1, float(np.clip(s1 - m1 * (s1 - s0) / (m1 - m0), low, high)), m1
+            m1 = self.miss(robot, target, q_start, s1)
+            if not math.isfinite(m1):
+                return s0
+        return s1
+
+    def close(self) -> None:
+        self.env.close()
+
+
+@dataclasses.dataclass
+class MatchResult:
+    """One match of the study: per throw its landing error (m), its speed scale and the
+    estimate it was aimed with (None for the first)."""
+
+    errors: list[float]
+    scales: list[float]
+    estimates: list[Estimate | None]
+
+
+def play_match(
+    replay: MatchReplay, twin: Twin, groups: Sequence[Group], static_first: float | None = None
+) -> MatchResult:
+    """One match (``groups``, :meth:`MatchReplay.groups`) with the swing-identified twin.
+
+    Raises:
+        RuntimeError: if ``static_first`` (the sweep's static baseline's first-throw error, m)
+            is given and this match's first throw is not it to the bit.
+    """
+    env, policy = replay.residual.env, replay.residual.base_policy
+    swings: list[Swing] = []
+    lateness: list[tuple[float, np.ndarray, np.ndarray, float]] = []
+    out = MatchResult([], [], [])
+    for group in groups:
+        robot = group.robot
+        if group.rng is None:
+            obs, _ = env.reset(seed=group.inner_seed, options={"perturbation": robot})
+        else:
+            replay.throw_env.np_random = copy.deepcopy(group.rng)
+            obs, _ = env.reset(options={"perturbation": robot})
+        target, q_start = obs[[_OBS["target_x"], _OBS["target_z"]]], obs[_Q].astype(float)
+        estimate, scale = None, 1.0
+        if swings:
+            estimate = identify(swings, replay.throw_env)
+            latency = _latency(twin, estimate, robot, lateness)
+            scale = twin.aim(twin.robot(estimate, robot, latency), target, q_start)
+        info, swing = play_recorded(env, policy, obs, scale)
+        if not swings and static_first is not None and float(info["landing_error"]) != static_first:
+            raise RuntimeError(
+                f"match seeded for group {group.match}: its first throw missed by "
+                f"{info['landing_error']!r} m, the sweep's static baseline by {static_first!r}: "
+                "the replay is not the sweep's match"
+            )
+        swings.append(swing)
+        if "release_time" in info:
+            lateness.append((float(info["release_time"]), target, q_start, scale))
+        out.errors.append(float(info["landing_error"]))
+        out.scales.append(scale)
+        out.estimates.append(estimate)
+    return out
+
+
+def _latency(
+    twin: Twin,
+    estimate: Estimate,
+    world: Perturbation,
+    releases: Sequence[tuple[float, np.ndarray, np.ndarray, float]],
+) -> float:
+    """The gripper's latency (s): the mean over the past releases of their time less the twin's
+    release time for the same throw with no latency."""
+    robot = twin.robot(estimate, world, 0.0)
+    lags = []
+    for release_time, target, q_start, scale in releases:
+        info = twin.throw(robot, target, q_start, scale)
+        if "release_time" in info:
+            lags.append(release_time - float(info["release_time"]))
+    return float(np.mean(lags)) if lags else 0.0
+
+
+def play_condition(
+    condition: str,
+    first_seed: int,
+    matches: int,
+    static_first: Sequence[float] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> list[MatchResult]:
+    """``matches`` matches of ``condition`` (a name of ``agents.conditions.MATCH_CONDITIONS``),
+    match ``k`` seeded ``first_seed + k`` as the sweep seeds it."""
+    replay = MatchReplay(condition)
+    twin = Twin()
+    try:
+        out = []
+        for k in range(matches):
+            groups = replay.groups(first_seed + k, k)
+            first = None if static_first is None else static_first[k]
+            out.append(play_match(replay, twin, groups, first))
+            if progress is not None:
+                progress(f"{condition}: match {k + 1}/{matches}")
+        return out
+    finally:
+        replay.close()
+        twin.close()
+
+
+# --- The study ----------------------------------------------------------------------------------
+
+#: The report and its record, written into the output folder.
+REPORT = "swing-id.md"
+RECORD = "swing-id.json"
+#: The study's name for its method in the record and the tables.
+METHOD = "swing_id_twin"
+LABEL = "swing-identified twin (classical, no training)"
+#: The sweep whose runs the study is compared with, match for match (in the repository, so the
+#: study runs from any folder).
+REFERENCE_SWEEP = ROOT / SWEEPS_DIR / "match-ebh"
+#: That sweep's fresh matches (``scripts/fresh_matches.py``): 100 per condition.
+REFERENCE_FRESH = ROOT / RESULTS_DIR / "match-ebh" / "fresh.json"
+#: The sets the study plays: the sweep's test matches and its fresh ones.
+SETS = ("test", "fresh")
+
+
+@dataclasses.dataclass
+class SwingIdConfig:
+    """Identify each robot from its swings and aim on its twin, on the reference sweep's test and
+    fresh matches (docs/results/swing-id.md)."""
+
+    sets: tuple[str, ...] = SETS
+    """which matches: test (the sweep's, 30 per condition), fresh (its fresh.json's, 100)"""
+    conditions: tuple[str, ...] = tuple(MATCH_CONDITIONS)
+    """match conditions (agents.conditions.MATCH_CONDITIONS)"""
+    matches: int | None = None
+    """matches per condition (default: all the reference has; fewer for a quick look)"""
+    reps: int = 2000
+    """paired bootstrap resamples of the matches for each interval"""
+    out: Path = RESULTS_DIR
+    """output folder: swing-id.md and swing-id.json are written there, nothing else"""
+
+
+def check_config(config: SwingIdConfig) -> None:
+    """Refuse a bad setting before anything runs (``ConfigError`` naming it)."""
+    with settings_check():
+        for name in config.sets:
+            validation.choice("sets", name, SETS)
+        for name in config.conditions:
+            validation.choice("conditions", name, tuple(MATCH_CONDITIONS))
+        if config.matches is not None:
+            validation.integer("matches", config.matches, minimum=1)
+        validation.integer("reps", config.reps, minimum=100)
+    if not config.sets or not config.conditions:
+        raise ConfigError("sets and conditions must each name at least one")
+    for path in (REFERENCE_SWEEP, REFERENCE_FRESH):
+        if not path.exists():
+            raise ConfigError(f"the reference {portable_path(path)} is missing")
+    check_writable(Path(config.out) / REPORT)
+
+
+def reference_errors(name: str) -> tuple[int, dict[str, dict[str, list[list[float]]]]]:
+    """The reference sweep's point-task errors on set ``name``: its first seed and, per
+    condition and run folder, the ``(matches, throws)`` landing errors (m)."""
+    if name == "fresh":
+        record = read_json(REFERENCE_FRESH)
+        return int(record["first_seed"]), record["errors"]
+    errors: dict[str, dict[str, list[list[float]]]] = {}
+    for run in sorted((REFERENCE_SWEEP / "runs").iterdir()):
+        played = read_json(run / EVAL_SETS[name].file)
+        for condition, cell in played.items():
+            errors.setdefault(condition, {})[run.name] = cell["error"]
+    return EVAL_SETS[name].seed, errors
+
+
+def _runs(folders: Sequence[str]) -> list[dict[str, Any]]:
+    """The summarise() runs of the reference's folders (``<method>__s<seed>``) and the study's."""
+    return [{"method": f.rsplit("__s", 1)[0], "folder": f} for f in folders] + [
+        {"method": METHOD, "folder": METHOD}
+    ]
+
+
+def run(config: SwingIdConfig, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Every set and condition of ``config``: the errors and their summary (module docstring)."""
+    results: dict[str, Any] = {}
+    for name in config.sets:
+        first_seed, reference = reference_errors(name)
+        errors: dict[str, dict[str, list[list[float]]]] = {}
+        for condition in config.conditions:
+            cell = reference[condition]
+            n = len(next(iter(cell.values())))
+            n = n if config.matches is None else min(n, config.matches)
+            static = [m[0] for m in cell["static_baseline__s0"][:n]]
+            played = play_condition(condition, first_seed, n, static, progress)
+            errors[condition] = {f: e[:n] for f, e in cell.items()}
+            errors[condition][METHOD] = [m.errors for m in played]
+        folders = [f for f in next(iter(errors.values())) if f != METHOD]
+        results[name] = {
+            "first_seed": first_seed,
+            "errors": errors,
+            "summary": summarise(errors, _runs(folders), "newton_adaptive", config.reps),
+        }
+    return results
+
+
+def _label(method: str) -> str:
+    return LABEL if method == METHOD else METHODS[method].label
+
+
+def report(results: dict[str, Any], config: SwingIdConfig, provenance: Provenance) -> str:
+    """The markdown of :func:`run`'s ``results``."""
+    lines = [
+        "# Identify the robot from its swings, aim on its twin",
+        "",
+        provenance.block(),
+        "",
+        "A classical update with no training (`agents/swing_id.py`, whose docstring is the "
+        "method): each throw after the first is aimed on a twin of the robot, the point task's "
+        "env with the rotor inertia, viscous damping and Coulomb friction of each joint fitted "
+        "by least squares to the torque the analytic model leaves unexplained over the match's "
+        "past swings, the bus delay from the lag of the applied torques behind the commanded "
+        "ones, and the gripper's latency from the releases' lateness; nothing else of the robot. "
+        f"It plays the matches of `{portable_path(REFERENCE_SWEEP)}` (its test matches, and its "
+        f"fresh ones of `{portable_path(REFERENCE_FRESH)}`), rebuilt throw by throw: the same "
+        "robots, targets, start poses and per-step noise as every method of the sweep met; each "
+        "match's first throw (the static baseline's) equals the sweep's to the bit, which the "
+        "study checks.",
+        "",
+        "Cells: median landing error of throws 2-5 (mm); a method with training seeds gives the "
+        "IQM of its seeds' values. Intervals are 95 % bootstrap intervals **over matches** "
+        f"({config.reps:,} paired resamples; `agents.fresh_matches.summarise`).",
+    ]
+    for name, res in results.items():
+        n = len(next(iter(next(iter(res["errors"].values())).values())))
+        lines += [
+            "",
+            f"## The {name} matches ({n} per condition, match k seeded {res['first_seed']:,} + k)",
+            "",
+        ]
+        table = []
+        for condition, rows in res["summary"].items():
+            me = rows[METHOD]
+            hedged = rows.get("empirical_bayes_hedged")
+            table.append(
+                [
+                    condition,
+                    f"{rows['static_baseline']['value']:.2f}",
+                    f"{rows['newton_adaptive']['value']:.2f}",
+                    "-" if hedged is None else f"{hedged['value']:.2f}",
+                    f"**{me['value']:.2f}**",
+                    _interval(me["over_static"], "{:.3f}"),
+                    _interval(me["less"]["newton_adaptive"], "{:+.2f}"),
+                    "-"
+                    if hedged is None
+                    else _interval(me["less"]["empirical_bayes_hedged"], "{:+.2f}"),
+                ]
+            )
+        lines.append(
+            markdown_table(
+                [
+                    "condition",
+                    "static",
+                    "classical (Newton)",
+                    f"{_label('empirical_bayes_hedged')} (IQM of 5 seeds)",
+                    "swing-identified twin",
+                    "twin over static",
+                    "twin less classical",
+                    "twin less hedged",
+                ],
+                table,
+            )
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _interval(values: Sequence[float], fmt: str) -> str:
+    v, lo, hi = values
+    return f"{fmt.format(v)} [{fmt.format(lo)}, {fmt.format(hi)}]"
+
+
+def main(
+    config: SwingIdConfig,
+    progress: Callable[[str], None] | None = None,
+    argv: Sequence[str] | None = None,
+) -> str:
+    """Run the study, write ``swing-id.md`` and ``swing-id.json`` into ``config.out`` (and no
+    other file) and return the markdown.
+
+    Raises:
+        ConfigError: for a bad setting or an output that cannot be written, before anything
+            runs.
+        RuntimeError: if a rebuilt match is not the sweep's (nothing is written).
+    """
+    check_config(config)
+    provenance = Provenance.now(argv)
+    results = run(config, progress)
+    text = report(results, config, provenance)
+    record = {
+        "study": "swing-id",
+        "provenance": dataclasses.asdict(provenance),
+        "config": {**dataclasses.asdict(config), "out": portable_path(config.out)},
+        "reference": {
+            "sweep": portable_path(REFERENCE_SWEEP),
+            "fresh": portable_path(REFERENCE_FRESH),
+        },
+        "sets": {
+            name: {
+                "first_seed": res["first_seed"],
+                "summary": res["summary"],
+                "errors": {c: cell[METHOD] for c, cell in res["errors"].items()},
+            }
+            for name, res in results.items()
+        },
+    }
+    out = Path(config.out)
+    write_atomically(out / RECORD, json.dumps(record, indent=1))
+    write_atomically(out / REPORT, text)
+    return text

@@ -1,0 +1,95 @@
+"""The swing-identification study (agents/swing_id.py) on real MuJoCo throws: one swing tells a
+robot's rotor inertia, damping and bus delay; the study replays the sweep's matches to the bit
+and its twin aims the later throws closer than the static baseline; its report names its
+command and a bad setting is refused by name."""
+
+import dataclasses
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from conftest import run_script
+
+import throw_env
+from agents.swing_id import (
+    RECORD,
+    REPORT,
+    Swing,
+    SwingIdConfig,
+    bus_delay,
+    identify,
+    main,
+    play_recorded,
+)
+from baselines.policy import AnalyticThrowPolicy
+from throw_env.errors import ConfigError
+
+gym.register_envs(throw_env)
+
+
+def _swing(seed: int, **env_kwargs: Any) -> tuple[Any, Swing, dict[str, Any]]:
+    env = gym.make("ThrowArm-v0", **env_kwargs)
+    obs, info = env.reset(seed=seed)
+    policy = AnalyticThrowPolicy(env)
+    _, swing = play_recorded(env, policy, obs, 1.0)
+    return env.unwrapped, swing, info["perturbation"]
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_one_swing_tells_the_rotor_inertia_damping_and_delay(seed: int) -> None:
+    # a realistic robot, torque noise included: the fit against the nominal analytic model
+    base, swing, robot = _swing(seed, preset="realistic")
+    assert len(swing.applied) > 100 and swing.q.shape == (len(swing.applied) + 1, 2)
+    estimate = identify([swing], base)
+    np.testing.assert_allclose(estimate.armature_scale, robot["armature_scale"], atol=0.05)
+    np.testing.assert_allclose(estimate.damping, robot["damping"], atol=0.012)
+    assert estimate.delay_steps == robot["delay_steps"] == 1
+    # the robot differs from the nominal one by far more than the fit's error
+    assert np.max(np.abs(np.array(robot["armature_scale"]) - 1.0)) > 0.1
+
+
+def test_the_bus_delay_is_read_off_the_torques() -> None:
+    _, swing, robot = _swing(0, preset="nominal", perturbations={"delay_steps": 3})
+    assert robot["delay_steps"] == 3 and bus_delay([swing]) == 3
+    _, swing, _ = _swing(0, preset="nominal")
+    assert bus_delay([swing]) == 0
+
+
+def test_the_study_plays_the_sweeps_matches_and_aims_closer(tmp_path: Path) -> None:
+    args = ["--sets", "test", "--conditions", "realistic", "--matches", "3", "--reps", "200"]
+    done = run_script("swing_id.py", *args, "--out", "out", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr  # its check: every first throw is the sweep's
+    out = tmp_path / "out"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    assert sorted(p.name for p in out.iterdir()) == sorted([REPORT, RECORD])
+    command = "python scripts/swing_id.py " + " ".join([*args, "--out", "out"])
+    text = (out / REPORT).read_text()
+    assert f"Made by `{command}` at commit `" in text and "## The test matches (3 per" in text
+    record = json.loads((out / RECORD).read_text())
+    assert record["reference"]["sweep"] == "sweeps/match-ebh" and record["config"]["out"] == "out"
+    cell = record["sets"]["test"]["summary"]["realistic"]
+    assert cell["swing_id_twin"]["value"] < cell["static_baseline"]["value"]
+    errors = np.array(record["sets"]["test"]["errors"]["realistic"])
+    assert errors.shape == (3, 5) and np.all(np.isfinite(errors))
+    assert str(tmp_path) not in text and str(tmp_path) not in (out / RECORD).read_text()
+
+
+@pytest.mark.parametrize(
+    ("setting", "named"),
+    [
+        ({"sets": ("tuning",)}, "sets = 'tuning'"),
+        ({"conditions": ("windy",)}, "conditions = 'windy'"),
+        ({"matches": 0}, "matches = 0"),
+        ({"sets": ()}, "sets and conditions"),
+    ],
+)
+def test_a_bad_setting_is_refused_naming_its_value(
+    tmp_path: Path, setting: dict, named: str
+) -> None:
+    with pytest.raises(ConfigError, match=re.escape(named)):
+        main(dataclasses.replace(SwingIdConfig(out=tmp_path / "out"), **setting))
+    assert not (tmp_path / "out").exists()
