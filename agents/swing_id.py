@@ -472,6 +472,14 @@ def report(results: dict[str, Any], config: SwingIdConfig, provenance: Provenanc
         "Cells: median landing error of throws 2-5 (mm); a method with training seeds gives the "
         "IQM of its seeds' values. Intervals are 95 % bootstrap intervals **over matches** "
         f"({config.reps:,} paired resamples; `agents.fresh_matches.summarise`).",
+        "",
+        "What this does not show. The twin's structure is the simulator's, an idealisation: the "
+        "fit's terms are the ones the simulator perturbs and the twin throws in the same MuJoCo "
+        "model. Where a robot differs from the nominal one only in what is estimated and nothing "
+        "is noisy (the nominal robot and the two held-out single biases), the twin is the robot "
+        "and lands within a micron; those rows say nothing about a real arm, on which what the "
+        "model's structure gets wrong adds to what is left. The fit reads the torque the joints "
+        "got (a servo's present current), not only the command. Nothing in it is learned.",
     ]
     for name, res in results.items():
         n = len(next(iter(next(iter(res["errors"].values())).values())))
