@@ -19,13 +19,20 @@ acceleration over a step, ``(qd_{k+1} - qd_k) / dt``; ``q`` and ``qd`` the step'
 bus delay is the lag, in whole control steps, that best lines the applied torques up with the
 commanded ones. The gripper's latency is the releases' mean lateness less the twin's own.
 
-The **twin** is the point task's env with a robot made of those estimates and nothing else:
-the nominal value for every other perturbation (link masses, centres of mass, the ball's mass,
-the supply voltage), no torque noise and no jitter; the world's air density and drag as the
-condition has them (the venue's, not the robot's). Each throw after the first is aimed by the
-secant method on the release speed's scale (:class:`baselines.planning.ReleaseCorrection`), so
-that the twin lands on the target from the throw's own start pose. The first throw is the static
-baseline's: nothing is known yet.
+A **twin** is a robot made of those estimates and nothing else: the nominal value for every
+other perturbation (link masses, centres of mass, the ball's mass, the supply voltage), no
+torque noise and no jitter; the world's air density and drag as the condition has them (the
+venue's, not the robot's). Each throw after the first is aimed by the secant method on the
+release speed's scale (:class:`baselines.planning.ReleaseCorrection`), so that the twin lands on
+the target from the throw's own start pose. The first throw is the static baseline's: nothing is
+known yet. Two twins throw:
+
+- :class:`AnalyticTwin`, the method: the controller's own model, the analytic arm with the
+  estimates integrated by RK4 under the baseline's law, and the ball's flight in air of
+  ``baselines.flight``. It agrees with the simulator's arm to about 20 nm on the nominal robot
+  in vacuum and to a few tenths of a millimetre with friction (``tests/test_swing_id.py``).
+- :class:`Twin`, an idealisation: the point task's MuJoCo env with the estimates, whose
+  structure is the robot's own.
 
 The study plays the sweep's held-out matches (``agents.sweep.EVAL_SETS``) throw by throw, as
 ``agents.noise_floor.MatchReplay`` rebuilds them: the same robot, targets, start poses and
@@ -33,9 +40,8 @@ per-step noise as every method of the sweep met, so its errors compare with the 
 evaluation files match for match. A check runs with it: each match's first throw, the static
 baseline's, must equal the sweep's static baseline's to the bit.
 
-The twin is the simulator's own model with estimated parameters, so its structure is exactly
-the robot's: on hardware, what the model's structure gets wrong would add to what is left here.
-It plays the point task only.
+The fit's terms are the ones the simulator perturbs: on hardware, what the model's structure
+gets wrong would add to what is left here. It plays the point task only.
 """
 
 from __future__ import annotations
@@ -58,13 +64,17 @@ from agents.fresh_matches import summarise
 from agents.noise_floor import Group, MatchReplay
 from agents.reporting import RESULTS_DIR, ROOT, Provenance, markdown_table, write_atomically
 from agents.sweep import EVAL_SETS, METHODS, SWEEPS_DIR
-from baselines.dynamics import inverse_dynamics_batch
+from baselines.arm_params import ArmParams
+from baselines.dynamics import forward_dynamics, inverse_dynamics_batch
 from baselines.evaluation import play_episode
+from baselines.flight import BallFlight
+from baselines.kinematics import forward_kinematics, jacobian
 from baselines.planning import ReleaseCorrection, nominal_params_with_ball
 from baselines.policy import AnalyticThrowPolicy
 from throw_env import validation
 from throw_env.errors import ConfigError, settings_check
 from throw_env.perturbations import Perturbation
+from throw_env.servo import clip_torque_pair
 from throw_env.throw_arm_v0 import _OBS, ThrowArmEnv
 
 #: Joint speed (rad/s) over which the friction term turns from one sign to the other.
@@ -182,14 +192,13 @@ def play_recorded(
 
 class Twin:
     """The point task's env with an estimated robot (module docstring), and the baseline that
-    throws in it: ``miss(...)`` is where a throw would land on the estimate.
-
-    Args:
-        env_kwargs: the real throw env's keyword arguments but the preset and the ranges.
+    throws in it: ``miss(...)`` is where a throw would land on the estimate, ``aim(...)`` the
+    speed scale that lands it on the target. :class:`AnalyticTwin` throws on the analytic
+    model instead.
     """
 
-    def __init__(self, **env_kwargs: Any):
-        self.env = gym.make("ThrowArm-v0", preset="nominal", **env_kwargs)
+    def __init__(self) -> None:
+        self.env = gym.make("ThrowArm-v0", preset="nominal")
         self.base = cast(ThrowArmEnv, self.env.unwrapped)
         self.policy = AnalyticThrowPolicy(self.env)
 
@@ -254,6 +263,105 @@ class Twin:
 
     def close(self) -> None:
         self.env.close()
+
+
+class AnalyticTwin(Twin):
+    """The twin on the controller's own model: the analytic arm (``baselines.dynamics``, the
+    ball held as payload) with the estimated rotor inertias and the damping and friction
+    torques ``-b qd - f tanh(qd / W)``, integrated by RK4 at the physics timestep with each
+    control step's torque held; the baseline's joint-space law on it, through a bus with the
+    estimated delay and the nominal servo's torque-speed limit; the grip opening the latency
+    after the release command arrives, on a whole physics step; and the ball's flight from the
+    hand's position and velocity (spinning with the forearm) in the world's air
+    (:class:`baselines.flight.BallFlight`). Nothing in it is MuJoCo's but the constants it reads
+    off the nominal model."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        physics = self.base.physics
+        self.params = nominal_params_with_ball(self.base)
+        self.shoulder = physics.shoulder_position.copy()
+        self.timestep = float(self.base.model.opt.timestep)
+        self.frame_skip = physics.frame_skip
+        self.stall, self.no_load = physics.bus.stall_torque.copy(), physics.bus.no_load_speed.copy()
+        self.flight = BallFlight.from_mjmodel(physics.nominal_model)
+
+    def throw(
+        self, robot: Perturbation, target: np.ndarray, q_start: np.ndarray, scale: float
+    ) -> dict[str, Any]:
+        obs, _ = self.env.reset(seed=0, options={"target": target})
+        obs = obs.copy()
+        obs[_Q] = q_start
+        policy = self.policy
+        policy.reset()
+        policy.start_episode(obs, correction=ReleaseCorrection(scale, 0.0, 0.0))
+        params = dataclasses.replace(
+            self.params,
+            Jr1=self.params.Jr1 * robot.armature_scale[0],
+            Jr2=self.params.Jr2 * robot.armature_scale[1],
+        )
+        b, f = np.array(robot.damping), np.array(robot.frictionloss)
+        ball = dataclasses.replace(
+            self.flight,
+            density=robot.air_density,
+            blunt_drag=self.flight.blunt_drag * robot.drag_scale,
+        )
+        h, n = self.timestep, self.frame_skip
+        queue: list[tuple[np.ndarray, bool]] = [(np.zeros(2), False)] * robot.delay_steps
+        q, qd, t = np.array(q_start, float), np.zeros(2), 0.0
+        release_at: float | None = None
+
+        def accel(q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+            drag = b * qd + f * np.tanh(qd / FRICTION_WIDTH)
+            return forward_dynamics(params, q, qd, tau - drag)
+
+        for _ in range(int(round(self.base.max_swing_time / self.base.dt)) + 1):
+            obs[_Q], obs[_QD], obs[_OBS["time"]] = q, qd, t
+            action = policy(obs)
+            queue.append((np.array(policy.episode().last_torque), bool(action[2] > 0)))
+            command, release = queue.pop(0)
+            c1, c2, _ = clip_torque_pair(
+                float(command[0]), float(command[1]), float(qd[0]), float(qd[1]),
+                float(self.stall[0]), float(self.stall[1]),
+                float(self.no_load[0]), float(self.no_load[1]),
+            )  # fmt: skip
+            tau = np.array([c1, c2])
+            if release and release_at is None:
+                release_at = t + robot.release_latency
+            for _ in range(n):
+                if release_at is not None and int(round((release_at - t) / h)) <= 0:
+                    return self._fly(ball, params, q, qd, t, target)
+                k1 = accel(q, qd, tau)
+                k2 = accel(q + 0.5 * h * qd, qd + 0.5 * h * k1, tau)
+                k3 = accel(q + 0.5 * h * (qd + 0.5 * h * k1), qd + 0.5 * h * k2, tau)
+                k4 = accel(q + h * (qd + 0.5 * h * k2), qd + h * k3, tau)
+                q = q + h * qd + h * h / 6.0 * (k1 + k2 + k3)
+                qd = qd + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                t += h
+        return {}
+
+    def _fly(
+        self,
+        ball: BallFlight,
+        params: ArmParams,
+        q: np.ndarray,
+        qd: np.ndarray,
+        t: float,
+        target: np.ndarray,
+    ) -> dict[str, Any]:
+        """The release at time ``t`` (s) from the arm's state: the hand's position and velocity
+        ``J(q) qd``, the spin ``-(qd_1 + qd_2)``; where the ball comes down through the target's
+        height (``{}`` if it never does)."""
+        p = self.shoulder + forward_kinematics(params, q)
+        v = jacobian(params, q) @ qd
+        hit = ball.crossing(
+            (float(p[0]), float(p[1])), (float(v[0]), float(v[1])), -float(qd[0] + qd[1]),
+            float(target[1]),
+        )  # fmt: skip
+        info: dict[str, Any] = {"release_time": t}
+        if hit is not None:
+            info["landing_point"] = np.array([hit[0], target[1]])
+        return info
 
 
 @dataclasses.dataclass
@@ -331,11 +439,12 @@ def play_condition(
     matches: int,
     static_first: Sequence[float] | None = None,
     progress: Callable[[str], None] | None = None,
+    twin_class: type[Twin] = Twin,
 ) -> list[MatchResult]:
     """``matches`` matches of ``condition`` (a name of ``agents.conditions.MATCH_CONDITIONS``),
-    match ``k`` seeded ``first_seed + k`` as the sweep seeds it."""
+    match ``k`` seeded ``first_seed + k`` as the sweep seeds it, aimed on a ``twin_class``."""
     replay = MatchReplay(condition)
-    twin = Twin()
+    twin = twin_class()
     try:
         out = []
         for k in range(matches):
@@ -355,9 +464,14 @@ def play_condition(
 #: The report and its record, written into the output folder.
 REPORT = "swing-id.md"
 RECORD = "swing-id.json"
-#: The study's name for its method in the record and the tables.
-METHOD = "swing_id_twin"
-LABEL = "swing-identified twin (classical, no training)"
+#: The study's two methods, by their names in the record: the twin on the analytic model (the
+#: controller's own) and on the simulator's arm (an idealisation), and their labels.
+TWINS: dict[str, type[Twin]] = {"swing_id_analytic": AnalyticTwin, "swing_id_twin": Twin}
+LABELS = {
+    "swing_id_analytic": "swing-identified twin, analytic model",
+    "swing_id_twin": "swing-identified twin, the simulator's arm",
+}
+ANALYTIC, IDEAL = TWINS
 #: The sweep whose runs the study is compared with, match for match (in the repository, so the
 #: study runs from any folder).
 REFERENCE_SWEEP = ROOT / SWEEPS_DIR / "match-ebh"
@@ -419,7 +533,7 @@ def reference_errors(name: str) -> tuple[int, dict[str, dict[str, list[list[floa
 def _runs(folders: Sequence[str]) -> list[dict[str, Any]]:
     """The summarise() runs of the reference's folders (``<method>__s<seed>``) and the study's."""
     return [{"method": f.rsplit("__s", 1)[0], "folder": f} for f in folders] + [
-        {"method": METHOD, "folder": METHOD}
+        {"method": name, "folder": name} for name in TWINS
     ]
 
 
@@ -434,10 +548,11 @@ def run(config: SwingIdConfig, progress: Callable[[str], None] | None = None) ->
             n = len(next(iter(cell.values())))
             n = n if config.matches is None else min(n, config.matches)
             static = [m[0] for m in cell["static_baseline__s0"][:n]]
-            played = play_condition(condition, first_seed, n, static, progress)
             errors[condition] = {f: e[:n] for f, e in cell.items()}
-            errors[condition][METHOD] = [m.errors for m in played]
-        folders = [f for f in next(iter(errors.values())) if f != METHOD]
+            for method, twin in TWINS.items():
+                played = play_condition(condition, first_seed, n, static, progress, twin)
+                errors[condition][method] = [m.errors for m in played]
+        folders = [f for f in next(iter(errors.values())) if f not in TWINS]
         results[name] = {
             "first_seed": first_seed,
             "errors": errors,
@@ -447,7 +562,7 @@ def run(config: SwingIdConfig, progress: Callable[[str], None] | None = None) ->
 
 
 def _label(method: str) -> str:
-    return LABEL if method == METHOD else METHODS[method].label
+    return LABELS[method] if method in LABELS else METHODS[method].label
 
 
 def report(results: dict[str, Any], config: SwingIdConfig, provenance: Provenance) -> str:
@@ -458,28 +573,31 @@ def report(results: dict[str, Any], config: SwingIdConfig, provenance: Provenanc
         provenance.block(),
         "",
         "A classical update with no training (`agents/swing_id.py`, whose docstring is the "
-        "method): each throw after the first is aimed on a twin of the robot, the point task's "
-        "env with the rotor inertia, viscous damping and Coulomb friction of each joint fitted "
-        "by least squares to the torque the analytic model leaves unexplained over the match's "
-        "past swings, the bus delay from the lag of the applied torques behind the commanded "
-        "ones, and the gripper's latency from the releases' lateness; nothing else of the robot. "
-        f"It plays the matches of `{portable_path(REFERENCE_SWEEP)}` (its test matches, and its "
-        f"fresh ones of `{portable_path(REFERENCE_FRESH)}`), rebuilt throw by throw: the same "
-        "robots, targets, start poses and per-step noise as every method of the sweep met; each "
-        "match's first throw (the static baseline's) equals the sweep's to the bit, which the "
-        "study checks.",
+        "method): each throw after the first is aimed on a twin of the robot, with the rotor "
+        "inertia, viscous damping and Coulomb friction of each joint fitted by least squares to "
+        "the torque the analytic model leaves unexplained over the match's past swings, the bus "
+        "delay from the lag of the applied torques behind the commanded ones, and the gripper's "
+        "latency from the releases' lateness; nothing else of the robot. Two twins: "
+        f"**{LABELS[ANALYTIC]}** (the controller's own Lagrange-Euler model, its flight in air "
+        f"and its release; the method) and **{LABELS[IDEAL]}** (the point task's MuJoCo env "
+        "with the estimates: an idealisation, whose structure is the robot's). Both play the "
+        f"matches of `{portable_path(REFERENCE_SWEEP)}` (its test matches, and its fresh ones "
+        f"of `{portable_path(REFERENCE_FRESH)}`), rebuilt throw by throw: the same robots, "
+        "targets, start poses and per-step noise as every method of the sweep met; each match's "
+        "first throw (the static baseline's) equals the sweep's to the bit, which the study "
+        "checks.",
         "",
         "Cells: median landing error of throws 2-5 (mm); a method with training seeds gives the "
         "IQM of its seeds' values. Intervals are 95 % bootstrap intervals **over matches** "
         f"({config.reps:,} paired resamples; `agents.fresh_matches.summarise`).",
         "",
-        "What this does not show. The twin's structure is the simulator's, an idealisation: the "
-        "fit's terms are the ones the simulator perturbs and the twin throws in the same MuJoCo "
-        "model. Where a robot differs from the nominal one only in what is estimated and nothing "
-        "is noisy (the nominal robot and the two held-out single biases), the twin is the robot "
-        "and lands within a micron; those rows say nothing about a real arm, on which what the "
-        "model's structure gets wrong adds to what is left. The fit reads the torque the joints "
-        "got (a servo's present current), not only the command. Nothing in it is learned.",
+        "What this does not show. The fit's terms are the ones the simulator perturbs. Where a "
+        "robot differs from the nominal one only in what is estimated and nothing is noisy (the "
+        "nominal robot and the two held-out single biases), the simulator's-arm twin is the "
+        "robot and lands within a micron, and the analytic twin nearly so; those rows say "
+        "little about a real arm, on which what the model's structure gets wrong adds to what "
+        "is left. The fit reads the torque the joints got (a servo's present current), not only "
+        "the command. Nothing in it is learned.",
     ]
     for name, res in results.items():
         n = len(next(iter(next(iter(res["errors"].values())).values())))
@@ -490,7 +608,7 @@ def report(results: dict[str, Any], config: SwingIdConfig, provenance: Provenanc
         ]
         table = []
         for condition, rows in res["summary"].items():
-            me = rows[METHOD]
+            me, ideal = rows[ANALYTIC], rows[IDEAL]
             hedged = rows.get("empirical_bayes_hedged")
             table.append(
                 [
@@ -499,6 +617,7 @@ def report(results: dict[str, Any], config: SwingIdConfig, provenance: Provenanc
                     f"{rows['newton_adaptive']['value']:.2f}",
                     "-" if hedged is None else f"{hedged['value']:.2f}",
                     f"**{me['value']:.2f}**",
+                    f"{ideal['value']:.2f}",
                     _interval(me["over_static"], "{:.3f}"),
                     _interval(me["less"]["newton_adaptive"], "{:+.2f}"),
                     "-"
@@ -513,10 +632,11 @@ def report(results: dict[str, Any], config: SwingIdConfig, provenance: Provenanc
                     "static",
                     "classical (Newton)",
                     f"{_label('empirical_bayes_hedged')} (IQM of 5 seeds)",
-                    "swing-identified twin",
-                    "twin over static",
-                    "twin less classical",
-                    "twin less hedged",
+                    "analytic twin",
+                    "the simulator's-arm twin",
+                    "analytic twin over static",
+                    "analytic twin less classical",
+                    "analytic twin less hedged",
                 ],
                 table,
             )
@@ -558,7 +678,9 @@ def main(
             name: {
                 "first_seed": res["first_seed"],
                 "summary": res["summary"],
-                "errors": {c: cell[METHOD] for c, cell in res["errors"].items()},
+                "errors": {
+                    name: {c: cell[name] for c, cell in res["errors"].items()} for name in TWINS
+                },
             }
             for name, res in results.items()
         },

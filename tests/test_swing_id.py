@@ -18,8 +18,11 @@ import throw_env
 from agents.swing_id import (
     RECORD,
     REPORT,
+    AnalyticTwin,
+    Estimate,
     Swing,
     SwingIdConfig,
+    Twin,
     bus_delay,
     identify,
     main,
@@ -27,6 +30,7 @@ from agents.swing_id import (
 )
 from baselines.policy import AnalyticThrowPolicy
 from throw_env.errors import ConfigError
+from throw_env.perturbations import Perturbation
 
 gym.register_envs(throw_env)
 
@@ -59,6 +63,33 @@ def test_the_bus_delay_is_read_off_the_torques() -> None:
     assert bus_delay([swing]) == 0
 
 
+def test_the_analytic_twin_throws_as_the_simulators_arm() -> None:
+    # the controller's model against MuJoCo, with the same robot in both: on the nominal robot in
+    # vacuum to the integrators' agreement; with a realistic robot's rotor inertia, damping,
+    # friction, delay and latency, to the friction models' difference
+    analytic, ideal = AnalyticTwin(), Twin()
+    env = gym.make("ThrowArm-v0", preset="realistic")
+    gaps = []
+    for seed in range(4):
+        obs, info = env.reset(seed=seed)
+        p = Perturbation.of(info["perturbation"])
+        estimate = Estimate(p.armature_scale, p.damping, p.frictionloss, p.delay_steps)
+        q0 = obs[:2].astype(float)
+        for robot in (
+            ideal.robot(estimate, p, p.release_latency),
+            ideal.robot(Estimate((1.0, 1.0), (0.0, 0.0), (0.0, 0.0), 0), p, 0.0),
+        ):
+            vacuum = dataclasses.replace(robot, air_density=0.0)
+            for r in (robot, vacuum):
+                a = analytic.throw(r, info["target"], q0, 1.01)
+                b = ideal.throw(r, info["target"], q0, 1.01)
+                assert a["release_time"] == pytest.approx(b["release_time"], abs=1e-9)
+                gaps.append((r is vacuum and r.damping == (0.0, 0.0), a, b))
+    for exact, a, b in gaps:
+        gap = abs(a["landing_point"][0] - b["landing_point"][0])
+        assert gap < (1e-6 if exact else 1e-3)
+
+
 def test_the_study_plays_the_sweeps_matches_and_aims_closer(tmp_path: Path) -> None:
     args = ["--sets", "test", "--conditions", "realistic", "--matches", "3", "--reps", "200"]
     done = run_script("swing_id.py", *args, "--out", "out", cwd=tmp_path)
@@ -72,9 +103,10 @@ def test_the_study_plays_the_sweeps_matches_and_aims_closer(tmp_path: Path) -> N
     record = json.loads((out / RECORD).read_text())
     assert record["reference"]["sweep"] == "sweeps/match-ebh" and record["config"]["out"] == "out"
     cell = record["sets"]["test"]["summary"]["realistic"]
-    assert cell["swing_id_twin"]["value"] < cell["static_baseline"]["value"]
-    errors = np.array(record["sets"]["test"]["errors"]["realistic"])
-    assert errors.shape == (3, 5) and np.all(np.isfinite(errors))
+    for twin in ("swing_id_analytic", "swing_id_twin"):
+        assert cell[twin]["value"] < cell["static_baseline"]["value"]
+        errors = np.array(record["sets"]["test"]["errors"][twin]["realistic"])
+        assert errors.shape == (3, 5) and np.all(np.isfinite(errors))
     assert str(tmp_path) not in text and str(tmp_path) not in (out / RECORD).read_text()
 
 
