@@ -236,6 +236,17 @@ class MatchReplay:
             self.residual.reset(options={"perturbation": robot})
         return [Group(match, j, robot, inner_seed, state) for j, state in enumerate(states)]
 
+    def prepare(self, group: Group, robot: Perturbation | None = None) -> dict[str, Any]:
+        """The throw env's ``reset`` arguments for the group's throw (``robot`` for the group's;
+        its draws from the env's RNG are the same, so the target and start pose are too): the
+        first throw is reset with its seed, a later one from the env's RNG as it was before that
+        throw, which this puts back."""
+        options = {"perturbation": group.robot if robot is None else robot}
+        if group.rng is None:
+            return {"seed": group.inner_seed, "options": options}
+        self.throw_env.np_random = copy.deepcopy(group.rng)
+        return {"options": options}
+
     def throw(
         self,
         group: Group,
@@ -248,11 +259,7 @@ class MatchReplay:
         ``robot`` for the group's (its draws from the env's RNG are the same, so the target and
         start pose are too)."""
         robot = group.robot if robot is None else robot
-        if group.rng is None:
-            self.residual.reset(seed=group.inner_seed, options={"perturbation": robot})
-        else:
-            self.throw_env.np_random = copy.deepcopy(group.rng)
-            self.residual.reset(options={"perturbation": robot})
+        self.residual.reset(**self.prepare(group, robot))
         if step_rng is not None:  # the stream reset_model seeded for this throw's torque noise
             self.throw_env._step_rng = step_rng
         if delay_rng is not None:  # read when the release command arrives, after the reset

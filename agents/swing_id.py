@@ -46,7 +46,6 @@ gets wrong would add to what is left here. It plays the point task only.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import json
 import math
@@ -389,11 +388,7 @@ def play_match(
     out = MatchResult([], [], [])
     for group in groups:
         robot = group.robot
-        if group.rng is None:
-            obs, _ = env.reset(seed=group.inner_seed, options={"perturbation": robot})
-        else:
-            replay.throw_env.np_random = copy.deepcopy(group.rng)
-            obs, _ = env.reset(options={"perturbation": robot})
+        obs, _ = env.reset(**replay.prepare(group))
         target, q_start = obs[[_OBS["target_x"], _OBS["target_z"]]], obs[_Q].astype(float)
         estimate, scale = None, 1.0
         if swings:
